@@ -1,0 +1,180 @@
+"""The pursuit world: rules as batched tensor functions, and ``PursuitEnv``.
+
+State layout, shared by the whole library: ``positions[B, 5, 2]`` holds the
+``(x, y)`` cell of entity 0 (the prey) and entities 1..4 (predators 0..3;
+predator 0 is the ad hoc agent). Flattened, it is the thesis's 10 world-model
+state features in their order.
+"""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from adhoc_torchrl.torus import NUM_MOVES, deltas, neighbours, occupied
+
+PREY = 0
+NUM_PREDATORS = 4
+NUM_ENTITIES = 1 + NUM_PREDATORS
+MIN_SIZE = 3
+
+
+def check_size(size: int) -> int:
+    if isinstance(size, bool) or not isinstance(size, int) or size < MIN_SIZE:
+        raise ValueError(f"world size {size!r} is invalid: must be an integer >= {MIN_SIZE}")
+    return size
+
+
+def sample_start_positions(
+    batch: int, size: int, generator: torch.Generator | None = None, device=None
+) -> torch.Tensor:
+    """Five distinct cells drawn uniformly at random: [batch, 5, 2]."""
+    scores = torch.rand(batch, size * size, generator=generator, device=device)
+    cells = scores.argsort(dim=-1)[:, :NUM_ENTITIES]  # [B, 5] distinct flat cell ids
+    return torch.stack((cells // size, cells % size), dim=-1)
+
+
+def captured(positions: torch.Tensor, size: int) -> torch.Tensor:
+    """Capture: all four cells around the prey hold predators. [B, 5, 2] -> [B]."""
+    around_prey = neighbours(positions[:, PREY], size)  # [B, 4, 2]
+    return occupied(around_prey, positions[:, PREY + 1 :]).all(-1)
+
+
+def apply_moves(
+    positions: torch.Tensor, moves: torch.Tensor, order: torch.Tensor, size: int
+) -> torch.Tensor:
+    """Apply every entity's move one at a time in ``order``.
+
+    positions [B, 5, 2], moves [B, 5] (action indices, 4 = stay), order [B, 5]
+    (a permutation of the entities per world). An entity moves to its target cell
+    if no entity stands there at that moment, else it stays. The loop runs over
+    the five turns of a step, never over worlds.
+    """
+    targets = torch.remainder(positions + deltas(positions.device)[moves], size)
+    positions = positions.clone()
+    rows = torch.arange(positions.shape[0], device=positions.device)
+    for turn in range(NUM_ENTITIES):
+        entity = order[:, turn]  # [B]
+        target = targets[rows, entity]  # [B, 2]
+        blocked = occupied(target.unsqueeze(1), positions).squeeze(1)  # [B]
+        positions[rows, entity] = torch.where(blocked.unsqueeze(-1), positions[rows, entity], target)
+    return positions
+
+
+def transition(
+    positions: torch.Tensor,
+    predator_actions: torch.Tensor,
+    size: int,
+    generator: torch.Generator | None = None,
+    prey_can_stay: bool = False,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """One step of the true dynamics: sample the prey's move and the turn order.
+
+    positions [B, 5, 2], predator_actions [B, 4] -> (next positions [B, 5, 2],
+    captured [B]).
+    """
+    batch, device = positions.shape[0], positions.device
+    prey_moves = NUM_MOVES + int(prey_can_stay)
+    prey_action = torch.randint(prey_moves, (batch, 1), generator=generator, device=device)
+    order = torch.rand(batch, NUM_ENTITIES, generator=generator, device=device).argsort(-1)
+    moves = torch.cat((prey_action, predator_actions.long()), dim=-1)
+    next_positions = apply_moves(positions, moves, order, size)
+    return next_positions, captured(next_positions, size)
+
+
+class PursuitEnv(EnvBase):
+    """Batched, stateless pursuit on an ``size`` x ``size`` torus.
+
+    Every tensordict carries the whole state (``positions`` and ``step_count``),
+    so one env steps any batch of states it is handed. Actions are the joint
+    action of the four predators at ``("agents", "action")`` ([B, 4], TorchRL's
+    multi-agent layout); the reward is shared: -1 per step, 0 on capture.
+    ``reset(td, set_state=True)`` starts from the ``positions`` in ``td``.
+    """
+
+    batch_locked = False
+    _supports_set_state = True
+
+    def __init__(
+        self,
+        size: int = 5,
+        batch_size: int | torch.Size | tuple = 1,
+        max_steps: int = 500,
+        prey_can_stay: bool = False,
+        device: torch.device | str = "cpu",
+        seed: int | None = None,
+    ):
+        if isinstance(batch_size, int):
+            batch_size = (batch_size,)
+        super().__init__(device=device, batch_size=torch.Size(batch_size))
+        if len(self.batch_size) != 1:
+            raise ValueError(f"batch_size {tuple(self.batch_size)} is invalid: must be one-dimensional")
+        if max_steps < 1:
+            raise ValueError(f"max_steps={max_steps} is invalid: must be >= 1")
+        self.size = check_size(size)
+        self.max_steps = int(max_steps)
+        self.prey_can_stay = bool(prey_can_stay)
+        self._make_specs()
+        self.set_seed(seed if seed is not None else int(torch.empty((), dtype=torch.int64).random_()))
+
+    def _make_specs(self) -> None:
+        shape = self.batch_size
+        self.observation_spec = Composite(
+            positions=Bounded(0, self.size - 1, (*shape, NUM_ENTITIES, 2), dtype=torch.long, device=self.device),
+            step_count=Bounded(0, self.max_steps, (*shape, 1), dtype=torch.long, device=self.device),
+            shape=shape,
+        )
+        self.state_spec = self.observation_spec.clone()
+        self.action_spec = Composite(
+            agents=Composite(
+                action=Categorical(NUM_MOVES, (*shape, NUM_PREDATORS), dtype=torch.long, device=self.device),
+                shape=(*shape, NUM_PREDATORS),
+            ),
+            shape=shape,
+        )
+        self.reward_spec = Unbounded((*shape, 1), device=self.device)
+        self.done_spec = Composite(
+            done=Categorical(2, (*shape, 1), dtype=torch.bool, device=self.device),
+            terminated=Categorical(2, (*shape, 1), dtype=torch.bool, device=self.device),
+            truncated=Categorical(2, (*shape, 1), dtype=torch.bool, device=self.device),
+            shape=shape,
+        )
+
+    def _set_seed(self, seed: int | None) -> None:
+        self.rng = torch.Generator(device=self.device)
+        self.rng.manual_seed(int(seed))
+
+    def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
+        batch_size = tensordict.batch_size if tensordict is not None and tensordict.batch_dims else self.batch_size
+        if kwargs.get("set_state") and tensordict is not None and "positions" in tensordict.keys():
+            positions = tensordict.get("positions").to(self.device, torch.long)
+            if (positions < 0).any() or (positions >= self.size).any():
+                raise ValueError(f"start positions must lie in [0, {self.size}) on this {self.size}x{self.size} world")
+        else:
+            positions = sample_start_positions(batch_size[0], self.size, self.rng, self.device)
+        out = TensorDict(
+            positions=positions,
+            step_count=torch.zeros((*batch_size, 1), dtype=torch.long, device=self.device),
+            batch_size=batch_size,
+            device=self.device,
+        )
+        return out
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        positions = tensordict.get("positions")
+        actions = tensordict.get(("agents", "action"))
+        next_positions, capture = transition(positions, actions, self.size, self.rng, self.prey_can_stay)
+        step_count = tensordict.get("step_count") + 1
+        terminated = capture.unsqueeze(-1)
+        truncated = (step_count >= self.max_steps) & ~terminated
+        return TensorDict(
+            positions=next_positions,
+            step_count=step_count,
+            reward=terminated.float() - 1.0,
+            done=terminated | truncated,
+            terminated=terminated,
+            truncated=truncated,
+            batch_size=tensordict.batch_size,
+            device=self.device,
+        )

@@ -1,0 +1,151 @@
+"""Plain single-world pure-Python pursuit rules and teams: the oracle for the tests
+and the baseline of ``bench/env_throughput.py``. Written from SPEC.md directly,
+sharing no code with the package.
+
+A state is a list of five (x, y) tuples: prey, then predators 0..3.
+Actions: 0 up (y+1), 1 down (y-1), 2 left (x-1), 3 right (x+1), 4 stay.
+"""
+from __future__ import annotations
+
+import random
+from collections import deque
+
+MOVES = [(0, 1), (0, -1), (-1, 0), (1, 0), (0, 0)]
+
+
+def move(cell, action, n):
+    dx, dy = MOVES[action]
+    return ((cell[0] + dx) % n, (cell[1] + dy) % n)
+
+
+def dist(a, b, n):
+    ax, ay = abs(a[0] - b[0]) % n, abs(a[1] - b[1]) % n
+    return min(ax, n - ax) + min(ay, n - ay)
+
+
+def prey_cells(state, n):
+    return [move(state[0], a, n) for a in range(4)]
+
+
+def is_capture(state, n):
+    predators = set(state[1:])
+    return all(c in predators for c in prey_cells(state, n))
+
+
+def apply_moves(state, moves, order, n):
+    """moves: one action per entity (prey first); order: the turn order."""
+    state = list(state)
+    for e in order:
+        target = move(state[e], moves[e], n)
+        if target not in state:
+            state[e] = target
+    return state
+
+
+def step(state, predator_actions, n, rng: random.Random, prey_can_stay=False):
+    prey_action = rng.randrange(5 if prey_can_stay else 4)
+    order = list(range(5))
+    rng.shuffle(order)
+    nxt = apply_moves(state, [prey_action, *predator_actions], order, n)
+    return nxt, is_capture(nxt, n)
+
+
+def start_state(n, rng: random.Random):
+    cells = rng.sample(range(n * n), 5)
+    return [(c // n, c % n) for c in cells]
+
+
+def toward_adjacent(src, dst, n):
+    for a in range(4):
+        if move(src, a, n) == dst:
+            return a
+    return None
+
+
+def axis_step(s, t, n, positive, negative):
+    fwd = (t - s) % n
+    if fwd == 0 or 2 * fwd == n:
+        return None
+    return positive if 2 * fwd < n else negative
+
+
+def greedy_action(state, i, n, rng):
+    """Action of predator i (0..3); None where the rule falls back to random."""
+    me, prey = state[1 + i], state[0]
+    if dist(me, prey, n) == 1:
+        return toward_adjacent(me, prey, n)
+    free = [c for c in prey_cells(state, n) if c not in state]
+    if not free:
+        return None
+    target = min(free, key=lambda c: dist(me, c, n))  # min keeps the first of ties
+    fx, fy = (target[0] - me[0]) % n, (target[1] - me[1]) % n
+    dx, dy = min(fx, n - fx), min(fy, n - fy)
+    xa = axis_step(me[0], target[0], n, 3, 2)
+    ya = axis_step(me[1], target[1], n, 0, 1)
+    x_ok = xa is not None and move(me, xa, n) not in state
+    y_ok = ya is not None and move(me, ya, n) not in state
+    if x_ok and (dx > dy or not y_ok):
+        return xa
+    if y_ok and (dx <= dy or not x_ok):
+        return ya
+    return None
+
+
+def aware_destinations(state, n):
+    cells = prey_cells(state, n)
+    left_pred, left_cells = [0, 1, 2, 3], [0, 1, 2, 3]
+    dest = {}
+    while left_pred:
+        best = None
+        for p in left_pred:
+            c = min(left_cells, key=lambda k: dist(state[1 + p], cells[k], n))
+            d = dist(state[1 + p], cells[c], n)
+            if best is None or d > best[0]:
+                best = (d, p, c)
+        _, p, c = best
+        dest[p] = cells[c]
+        left_pred.remove(p)
+        left_cells.remove(c)
+    return dest
+
+
+def bfs_from(goal, blocked, n):
+    """Distances to ``goal`` over free cells (BFS on the torus)."""
+    far = {goal: 0}
+    queue = deque([goal])
+    while queue:
+        c = queue.popleft()
+        for a in range(4):
+            nb = move(c, a, n)
+            if nb not in far and nb not in blocked:
+                far[nb] = far[c] + 1
+                queue.append(nb)
+    return far
+
+
+def aware_action(state, i, n, rng, dest=None):
+    me, prey = state[1 + i], state[0]
+    dest = (dest or aware_destinations(state, n))[i]
+    if me == dest:
+        return toward_adjacent(me, prey, n)
+    blocked = set(state) - {me}
+    if dest in blocked:
+        return None
+    far = bfs_from(dest, blocked, n)
+    if me not in far:
+        return None
+    for a in range(4):
+        nb = move(me, a, n)
+        if far.get(nb) == far[me] - 1:
+            return a
+    return None
+
+
+def team_actions(team, state, n, rng):
+    """All four predators' actions, random where the rule says so."""
+    dest = aware_destinations(state, n) if team == "aware" else None
+    out = []
+    for i in range(4):
+        a = greedy_action(state, i, n, rng) if team == "greedy" else aware_action(state, i, n, rng, dest)
+        out.append(rng.randrange(4) if a is None else a)
+    return out
