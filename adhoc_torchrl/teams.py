@@ -24,6 +24,7 @@ from adhoc_torchrl.torus import (
     neighbours,
     occupied,
 )
+from adhoc_torchrl.paths import first_step_on_shortest_path
 from adhoc_torchrl.world import NUM_PREDATORS, PREY
 
 TeamPolicy = Callable[[torch.Tensor, int, "torch.Generator | None"], torch.Tensor]
@@ -100,50 +101,6 @@ def assign_destinations(positions: torch.Tensor, size: int) -> torch.Tensor:
     return destination
 
 
-def shortest_path_step(
-    positions: torch.Tensor, destinations: torch.Tensor, size: int
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """First step of a shortest path from each predator to its destination cell.
-
-    positions [B, 5, 2], destinations [B, 4, 2] -> (action [B, 4], found [B, 4]).
-    Every entity is an obstacle. A breadth-first wave grows from each destination
-    (one [N, N] field per predator, all worlds at once); the first wave front that
-    touches a predator's neighbour cells gives the step, the first such cell in
-    direction order. Using the predator's own cell as an obstacle changes no
-    shortest path from a neighbour on a shortest path, so this matches a search
-    from the predator with only the others as obstacles.
-    """
-    batch, device = positions.shape[0], positions.device
-    flat = positions[..., 0] * size + positions[..., 1]  # [B, 5]
-    free = torch.ones(batch, size * size, dtype=torch.bool, device=device)
-    free.scatter_(1, flat, False)
-    free = free.view(batch, 1, size, size)
-
-    dest_flat = destinations[..., 0] * size + destinations[..., 1]  # [B, 4]
-    reach = torch.zeros(batch, NUM_PREDATORS, size * size, dtype=torch.bool, device=device)
-    reach.scatter_(2, dest_flat.unsqueeze(-1), True)
-    reach = reach.view(batch, NUM_PREDATORS, size, size) & free  # an occupied destination is unreachable
-
-    around = neighbours(positions[:, PREY + 1 :], size)  # [B, 4, 4 dirs, 2]
-    around_flat = around[..., 0] * size + around[..., 1]  # [B, 4, 4]
-    action = torch.zeros(batch, NUM_PREDATORS, dtype=torch.long, device=device)
-    found = torch.zeros(batch, NUM_PREDATORS, dtype=torch.bool, device=device)
-    arrived = (positions[:, PREY + 1 :] == destinations).all(-1)  # nothing to search for
-    for _ in range(size * size):
-        hits = torch.gather(reach.view(batch, NUM_PREDATORS, -1), 2, around_flat)  # [B, 4, 4]
-        new = hits.any(-1) & ~found
-        action = torch.where(new, hits.to(torch.uint8).argmax(-1), action)
-        found |= new
-        if bool((found | arrived).all()):
-            break
-        grown = reach | reach.roll(1, 2) | reach.roll(-1, 2) | reach.roll(1, 3) | reach.roll(-1, 3)
-        grown &= free
-        if torch.equal(grown, reach):
-            break
-        reach = grown
-    return action, found
-
-
 def aware(positions: torch.Tensor, size: int, generator: torch.Generator | None = None) -> torch.Tensor:
     """Teammate-aware predators (SPEC.md §2): assigned destinations, shortest paths."""
     prey = positions[:, PREY]
@@ -153,7 +110,7 @@ def aware(positions: torch.Tensor, size: int, generator: torch.Generator | None 
     dest = torch.gather(cells, 1, assign_destinations(positions, size).unsqueeze(-1).expand(-1, -1, 2))
     at_dest = (predators == dest).all(-1)
     toward_prey = direction_to_adjacent(predators, prey.unsqueeze(1).expand_as(predators), size)
-    path_action, found = shortest_path_step(positions, dest, size)
+    path_action, found = first_step_on_shortest_path(positions, dest, size)
     return torch.where(at_dest, toward_prey, torch.where(found, path_action, random))
 
 

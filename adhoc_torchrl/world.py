@@ -49,17 +49,17 @@ def apply_moves(
     positions [B, 5, 2], moves [B, 5] (action indices, 4 = stay), order [B, 5]
     (a permutation of the entities per world). An entity moves to its target cell
     if no entity stands there at that moment, else it stays. The loop runs over
-    the five turns of a step, never over worlds.
+    the five turns of a step, never over worlds; cells are flat ids x * N + y.
     """
     targets = torch.remainder(positions + deltas(positions.device)[moves], size)
-    positions = positions.clone()
-    rows = torch.arange(positions.shape[0], device=positions.device)
+    target_ids = targets[..., 0] * size + targets[..., 1]  # [B, 5]
+    cell_ids = positions[..., 0] * size + positions[..., 1]  # [B, 5]
     for turn in range(NUM_ENTITIES):
-        entity = order[:, turn]  # [B]
-        target = targets[rows, entity]  # [B, 2]
-        blocked = occupied(target.unsqueeze(1), positions).squeeze(1)  # [B]
-        positions[rows, entity] = torch.where(blocked.unsqueeze(-1), positions[rows, entity], target)
-    return positions
+        entity = order[:, turn : turn + 1]  # [B, 1]
+        target = target_ids.gather(1, entity)
+        free = (cell_ids != target).all(1, keepdim=True)
+        cell_ids = cell_ids.scatter(1, entity, torch.where(free, target, cell_ids.gather(1, entity)))
+    return torch.stack((cell_ids // size, cell_ids % size), dim=-1)
 
 
 def transition(
@@ -146,20 +146,26 @@ class PursuitEnv(EnvBase):
         self.rng.manual_seed(int(seed))
 
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
+        """Fresh random starts; ``set_state=True`` starts from the given ``positions``.
+
+        Under a partial reset (``"_reset"`` in ``tensordict``) only the flagged
+        worlds get new starts; the others keep the state they were handed.
+        """
         batch_size = tensordict.batch_size if tensordict is not None and tensordict.batch_dims else self.batch_size
-        if kwargs.get("set_state") and tensordict is not None and "positions" in tensordict.keys():
-            positions = tensordict.get("positions").to(self.device, torch.long)
+        given = tensordict.get("positions", None) if tensordict is not None else None
+        partial = tensordict.get("_reset", None) if tensordict is not None else None
+        if kwargs.get("set_state") and given is not None and partial is None:
+            positions = given.to(self.device, torch.long)
             if (positions < 0).any() or (positions >= self.size).any():
                 raise ValueError(f"start positions must lie in [0, {self.size}) on this {self.size}x{self.size} world")
         else:
             positions = sample_start_positions(batch_size[0], self.size, self.rng, self.device)
-        out = TensorDict(
-            positions=positions,
-            step_count=torch.zeros((*batch_size, 1), dtype=torch.long, device=self.device),
-            batch_size=batch_size,
-            device=self.device,
-        )
-        return out
+        step_count = torch.zeros((*batch_size, 1), dtype=torch.long, device=self.device)
+        if partial is not None and given is not None:
+            keep = ~partial.view(-1)
+            positions = torch.where(keep.view(-1, 1, 1), given.to(self.device), positions)
+            step_count = torch.where(keep.view(-1, 1), tensordict.get("step_count"), step_count)
+        return TensorDict(positions=positions, step_count=step_count, batch_size=batch_size, device=self.device)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         positions = tensordict.get("positions")

@@ -1,0 +1,74 @@
+"""Checks on the command line and the composed config, so that bad input gets one
+clear line naming the bad value and what is allowed, before anything is written."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from omegaconf import DictConfig
+
+from adhoc_torchrl.world import MIN_SIZE
+
+GROUPS = ("agent", "team", "world")
+
+
+class ConfigError(ValueError):
+    """A bad setting; its message is one line."""
+
+
+def group_options(conf_dir: Path, group: str) -> list[str]:
+    names = [p.stem for p in (conf_dir / group).glob("*.yaml")]
+    return sorted(names, key=lambda n: (not n.isdigit(), int(n) if n.isdigit() else 0, n))
+
+
+def check_group_overrides(argv: list[str], conf_dir: Path) -> None:
+    """Reject ``agent=``, ``team=`` or ``world=`` values (sweeps included) that name no config."""
+    for arg in argv:
+        match = re.fullmatch(r"(agent|team|world)=(.*)", arg)
+        if not match:
+            continue
+        group, values = match.groups()
+        options = group_options(conf_dir, group)
+        for value in values.split(","):
+            value = value.strip("'")
+            if value not in options:
+                hint = f" (or world.size=N for any N >= {MIN_SIZE})" if group == "world" else ""
+                raise ConfigError(f"{group}={value} is not available: choose one of {', '.join(options)}{hint}")
+
+
+def quote_group_values(argv: list[str]) -> list[str]:
+    """Quote group choices: Hydra reads ``world=20`` as the integer 20, which it
+    refuses as a config name, while ``world='20'`` selects ``conf/world/20.yaml``."""
+    quoted = []
+    for arg in argv:
+        match = re.fullmatch(r"(agent|team|world)=(.*)", arg)
+        if match and match.group(2):
+            group, values = match.groups()
+            arg = f"{group}=" + ",".join(f"'{v.strip(chr(39))}'" for v in values.split(","))
+        quoted.append(arg)
+    return quoted
+
+
+def _check_int(cfg: DictConfig, key: str, minimum: int) -> None:
+    value = cfg
+    for part in key.split("."):
+        value = value[part]
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ConfigError(f"{key}={value!r} is invalid: must be an integer >= {minimum}")
+
+
+def validate(cfg: DictConfig, known_agents, known_teams) -> None:
+    """Check the composed config's values."""
+    if cfg.agent.name not in known_agents:
+        raise ConfigError(f"agent={cfg.agent.name} is not available: choose one of {', '.join(known_agents)}")
+    if cfg.team.name not in known_teams:
+        raise ConfigError(f"team={cfg.team.name} is not available: choose one of {', '.join(known_teams)}")
+    _check_int(cfg, "world.size", MIN_SIZE)
+    _check_int(cfg, "world.max_steps", 1)
+    _check_int(cfg, "eval.episodes", 1)
+    _check_int(cfg, "eval.seed", 0)
+    _check_int(cfg, "seed", 0)
+    if not 0 < float(cfg.eval.confidence) < 1:
+        raise ConfigError(f"eval.confidence={cfg.eval.confidence} is invalid: must lie strictly between 0 and 1")
+    if str(cfg.device) != "cpu" and not str(cfg.device).startswith("cuda"):
+        raise ConfigError(f"device={cfg.device} is invalid: choose cpu or cuda[:index]")

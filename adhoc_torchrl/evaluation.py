@@ -1,0 +1,76 @@
+"""Evaluation: fixed start states, batched episodes, and t-interval summaries."""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+from scipy import stats
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModuleBase
+
+from adhoc_torchrl.world import PursuitEnv, check_size, sample_start_positions
+
+
+def evaluation_start_states(count: int, size: int, seed: int) -> torch.Tensor:
+    """The evaluation start states: a function of (count, size, seed) alone, so every
+    agent, team, run and training seed is scored on the same worlds (paired comparison)."""
+    generator = torch.Generator().manual_seed(int(seed))
+    return sample_start_positions(count, check_size(size), generator)
+
+
+def play_episodes(env: PursuitEnv, policy: TensorDictModuleBase, start_positions: torch.Tensor) -> torch.Tensor:
+    """Play one episode per start state, all at once, until each ends.
+
+    ``env.batch_size`` must equal the number of start states. Returns the steps
+    each episode lasted ([E] long); a capped episode lasts ``env.max_steps``.
+    Only the worlds still running are handed to the policy (a planner's time goes
+    where it counts); finished worlds step on unobserved.
+    """
+    count = start_positions.shape[0]
+    td = env.reset(
+        TensorDict(positions=start_positions.to(env.device), batch_size=[count], device=env.device),
+        set_state=True,
+    )
+    steps = torch.full((count,), env.max_steps, dtype=torch.long, device=env.device)
+    running = torch.ones(count, dtype=torch.bool, device=env.device)
+    action = torch.zeros(env.full_action_spec[env.action_key].shape, dtype=torch.long, device=env.device)
+    while running.any():
+        action[running] = policy(td[running].exclude("action"))["action"]
+        td = env.step(td.set("action", action))
+        ended = running & td["next", "done"].view(-1)
+        steps[ended] = td["next", "step_count"].view(-1)[ended]
+        running &= ~ended
+        td = env.step_mdp(td)
+    return steps.cpu()
+
+
+@dataclass
+class Score:
+    """Mean steps to capture with a two-sided t-interval, and the capped count."""
+
+    mean: float
+    low: float
+    high: float
+    episodes: int
+    capped: int
+    confidence: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    def __str__(self) -> str:
+        return (
+            f"{self.mean:.2f} steps [{self.low:.2f}, {self.high:.2f}] "
+            f"({self.confidence:.0%} CI, {self.episodes} episodes, {self.capped} capped)"
+        )
+
+
+def summarize(steps: torch.Tensor, max_steps: int, confidence: float = 0.9) -> Score:
+    values = steps.double()
+    n = values.numel()
+    mean = float(values.mean())
+    half = 0.0
+    if n > 1:
+        sem = float(values.std(unbiased=True)) / n**0.5
+        half = float(stats.t.ppf(0.5 + confidence / 2, n - 1)) * sem
+    return Score(mean, mean - half, mean + half, n, int((steps >= max_steps).sum()), confidence)

@@ -1,0 +1,2 @@
+# The team's own rule in the ad hoc slot: the all-hand-coded team baseline.
+name: handcoded

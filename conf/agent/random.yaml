@@ -1,0 +1,2 @@
+# Uniformly random moves.
+name: random

@@ -1,0 +1,69 @@
+"""The training script as a user runs it: one process per call."""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def train(*args, cwd, run="run"):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run(
+        [sys.executable, str(ROOT / "train.py"), *args, f"hydra.run.dir={cwd}/{run}", f"hydra.sweep.dir={cwd}/sweep"],
+        cwd=cwd, env=env, capture_output=True, text=True, timeout=300,
+    )
+
+
+@pytest.mark.parametrize(
+    "arg, message",
+    [
+        ("world=2", "world=2 is not available: choose one of 5, 10, 20"),
+        ("team=nope", "team=nope is not available: choose one of aware, greedy"),
+        ("agent=nope", "agent=nope is not available: choose one of handcoded, random"),
+        ("eval.episodes=-5", "eval.episodes=-5 is invalid: must be an integer >= 1"),
+        ("world.size=2", "world.size=2 is invalid: must be an integer >= 3"),
+    ],
+)
+def test_bad_input_is_one_clear_line(arg, message, tmp_path):
+    result = train(arg, cwd=tmp_path)
+    assert result.returncode != 0
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], result.stderr
+    assert not (tmp_path / "run" / "results.json").exists()
+
+
+def test_run_writes_results_config_and_events(tmp_path):
+    result = train("agent=handcoded", "team=aware", "world=5", "eval.episodes=20", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    run = tmp_path / "run"
+    results = json.loads((run / "results.json").read_text())
+    evaluation = results["evaluations"][0]
+    assert evaluation["episodes"] == 20 and len(evaluation["steps"]) == 20
+    assert evaluation["low"] <= evaluation["mean"] <= evaluation["high"]
+    assert (run / ".hydra" / "config.yaml").exists()
+    assert list((run / "tensorboard").glob("events.out.tfevents.*"))
+    assert "steps to capture" in result.stdout
+
+
+def test_same_seed_same_numbers_other_seed_same_starts(tmp_path):
+    def steps(seed, name):
+        out = train("eval.episodes=30", f"seed={seed}", cwd=tmp_path, run=name)
+        assert out.returncode == 0, out.stderr
+        results = json.loads((tmp_path / name / "results.json").read_text())
+        return results["evaluations"][0]["steps"], results["start_states_sha1"]
+
+    a, b, c = steps(0, "a"), steps(0, "b"), steps(1, "c")
+    assert a == b
+    assert a[1] == c[1] and a[0] != c[0]
+
+
+def test_multirun_sweeps_groups(tmp_path):
+    result = train("-m", "team=greedy,aware", "world=5", "eval.episodes=10", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    jobs = sorted(p.name for p in (tmp_path / "sweep").iterdir() if p.is_dir())
+    assert jobs == ["0_handcoded_greedy_5", "1_handcoded_aware_5"]
+    assert all((tmp_path / "sweep" / job / "results.json").exists() for job in jobs)
