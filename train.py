@@ -10,6 +10,7 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from adhoc_torchrl.agents import AGENTS
@@ -25,10 +26,18 @@ def main(cfg: DictConfig) -> None:
         validate(cfg, AGENTS, TEAMS)
     except ConfigError as error:
         sys.exit(f"error: {error}")
+    from adhoc_torchrl.checkpoint import CheckpointError
     from adhoc_torchrl.protocol import run  # after validation: nothing is built for a bad config
 
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
-    results = run(cfg, run_dir)
+    hydra_cfg = HydraConfig.get()
+    run_dir = Path(hydra_cfg.runtime.output_dir)
+    quiet = hydra_cfg.mode == RunMode.MULTIRUN or not sys.stderr.isatty()
+    try:
+        results = run(cfg, run_dir, progress=not quiet)
+    except CheckpointError as error:
+        sys.exit(f"error: {error}")
+    except KeyboardInterrupt:
+        sys.exit(f"interrupted: the last complete checkpoint is in {run_dir}; resume with hydra.run.dir={run_dir}")
     for evaluation in results["evaluations"]:
         print(
             f"{cfg.agent.name} with {cfg.team.name} on {cfg.world.size}x{cfg.world.size}, "

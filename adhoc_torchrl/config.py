@@ -68,6 +68,11 @@ def validate(cfg: DictConfig, known_agents, known_teams) -> None:
     _check_int(cfg, "eval.episodes", 1)
     _check_int(cfg, "eval.seed", 0)
     _check_int(cfg, "seed", 0)
+    if not 0 <= float(cfg.train.epsilon) <= 1:
+        raise ConfigError(f"train.epsilon={cfg.train.epsilon} is invalid: must lie in [0, 1]")
+    after = list(cfg.train.evaluate_after)
+    if not after or any(isinstance(c, bool) or not isinstance(c, int) or c < 1 for c in after):
+        raise ConfigError(f"train.evaluate_after={after} is invalid: must be a non-empty list of integers >= 1")
     if not 0 < float(cfg.eval.confidence) < 1:
         raise ConfigError(f"eval.confidence={cfg.eval.confidence} is invalid: must lie strictly between 0 and 1")
     if str(cfg.device) != "cpu" and not str(cfg.device).startswith("cuda"):

@@ -1,20 +1,36 @@
-"""One experiment run: build the env and agent, evaluate on the fixed start states,
-log to TensorBoard and write ``results.json`` into the run directory."""
+"""The experiment protocol (thesis §5.3): the ad hoc agent plays training episodes
+with its team, learns after each, and is evaluated after the checkpoint episodes
+on the fixed evaluation start states.
+
+Every episode ends with an atomic checkpoint of everything that moves (models,
+optimisers, replay buffer, every random stream, the episode counter), so an
+interrupted run resumed from its directory finishes with the numbers an
+uninterrupted one gives.
+"""
 from __future__ import annotations
 
 import hashlib
 import json
 import os
+import signal
+import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any, Iterator
 
 import torch
 from omegaconf import DictConfig, OmegaConf
 from torchrl.record.loggers.tensorboard import TensorboardLogger
+from tqdm import tqdm
 
 from adhoc_torchrl.adhoc_env import AdHocEnv
-from adhoc_torchrl.agents import make_agent
-from adhoc_torchrl.evaluation import Score, evaluation_start_states, play_episodes, summarize
+from adhoc_torchrl.agents import AdHocAgent, make_agent
+from adhoc_torchrl.checkpoint import CheckpointError
+from adhoc_torchrl.evaluation import evaluation_start_states, play_episodes, summarize
+
+CHECKPOINT = "checkpoint.pt"
+RUN_FORMAT = "adhoc_torchrl.run"
 
 
 def write_json_atomic(path: Path, payload: dict) -> None:
@@ -24,19 +40,27 @@ def write_json_atomic(path: Path, payload: dict) -> None:
     os.replace(tmp, path)
 
 
-def flat_hparams(cfg: DictConfig) -> dict[str, float | int | str | bool]:
+def save_atomic(path: Path, payload: dict) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with open(tmp, "wb") as f:
+        torch.save(payload, f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def flat_hparams(config: dict) -> dict[str, float | int | str | bool]:
     """The resolved config as the flat scalar dict TensorBoard's HParams tab takes."""
     flat: dict = {}
 
-    def walk(node, prefix: str) -> None:
+    def walk(node: dict, prefix: str) -> None:
         for key, value in node.items():
-            name = f"{prefix}{key}"
             if isinstance(value, dict):
-                walk(value, f"{name}.")
+                walk(value, f"{prefix}{key}.")
             else:
-                flat[name] = value if isinstance(value, (int, float, str, bool)) else str(value)
+                flat[f"{prefix}{key}"] = value if isinstance(value, (int, float, str, bool)) else str(value)
 
-    walk(OmegaConf.to_container(cfg, resolve=True), "")
+    walk(config, "")
     return flat
 
 
@@ -52,43 +76,150 @@ def make_env(cfg: DictConfig, batch_size: int) -> AdHocEnv:
     )
 
 
-def log_score(logger: TensorboardLogger | None, score: Score, step: int) -> None:
-    if logger is None:
+def evaluation_seed(seed: int, after_episodes: int) -> int:
+    """The evaluation env's stream: fixed by the run seed and the checkpoint alone."""
+    return (int(seed) * 7919 + int(after_episodes)) % (2**63)
+
+
+@contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """Let SIGTERM (a cluster's pre-emption) stop the run like Ctrl-C does."""
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    try:
+        previous = signal.signal(signal.SIGTERM, interrupt)
+    except ValueError:  # not the main thread: leave signals alone
+        yield
         return
-    logger.log_scalar("eval/mean_steps", score.mean, step)
-    logger.log_scalar("eval/ci_low", score.low, step)
-    logger.log_scalar("eval/ci_high", score.high, step)
-    logger.log_scalar("eval/capped", score.capped, step)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
-def run(cfg: DictConfig, run_dir: Path) -> dict:
-    """Evaluate ``cfg.agent`` with ``cfg.team`` on ``cfg.eval.episodes`` fixed start states."""
-    run_dir.mkdir(parents=True, exist_ok=True)
-    torch.manual_seed(cfg.seed)
-    env = make_env(cfg, cfg.eval.episodes)
-    policy = make_agent(cfg, env)
-    starts = evaluation_start_states(cfg.eval.episodes, cfg.world.size, cfg.eval.seed)
-    logger = TensorboardLogger(exp_name="tensorboard", log_dir=str(run_dir)) if cfg.logger.tensorboard else None
+class Experiment:
+    """One run: ``cfg`` played out in ``run_dir``."""
 
-    began = time.perf_counter()
-    steps = play_episodes(env, policy, starts)
-    seconds = time.perf_counter() - began
-    score = summarize(steps, cfg.world.max_steps, cfg.eval.confidence)
-    log_score(logger, score, 0)
-    if logger is not None:
-        logger.log_scalar("time/eval_seconds", seconds, 0)
-        logger.experiment.add_hparams(
-            flat_hparams(cfg), {"final/mean_steps": score.mean, "final/capped": score.capped}, run_name="."
-        )
-        logger.experiment.flush()
+    def __init__(self, cfg: DictConfig, run_dir: Path, progress: bool | None = None):
+        self.cfg = cfg
+        self.run_dir = run_dir
+        self.config = OmegaConf.to_container(cfg, resolve=True)
+        self.progress = sys.stderr.isatty() if progress is None else progress
+        torch.manual_seed(cfg.seed)
+        self.env = make_env(cfg, 1)
+        self.agent: AdHocAgent = make_agent(cfg, self.env)
+        self.eval_env = make_env(cfg, cfg.eval.episodes)
+        self.starts = evaluation_start_states(cfg.eval.episodes, cfg.world.size, cfg.eval.seed)
+        self.schedule = sorted(set(int(c) for c in cfg.train.evaluate_after))
+        self.episodes = self.schedule[-1] if self.agent.learns else 0
+        self.episode = 0
+        self.evaluations: list[dict] = []
+        self.logger: TensorboardLogger | None = None
 
-    results = {
-        "agent": cfg.agent.name,
-        "team": cfg.team.name,
-        "world": cfg.world.size,
-        "seed": cfg.seed,
-        "start_states_sha1": hashlib.sha1(starts.numpy().tobytes()).hexdigest(),
-        "evaluations": [{"after_episodes": 0, **score.as_dict(), "seconds": seconds, "steps": steps.tolist()}],
-    }
-    write_json_atomic(run_dir / "results.json", results)
-    return results
+    # -- checkpoints -------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "format": RUN_FORMAT,
+            "config": self.config,
+            "episode": self.episode,
+            "evaluations": self.evaluations,
+            "agent": self.agent.state_dict(),
+            "env_rng": self.env.rng.get_state(),
+            "torch_rng": torch.get_rng_state(),
+        }
+
+    def resume(self, path: Path) -> None:
+        try:
+            state = torch.load(path, map_location="cpu", weights_only=False)
+        except Exception as error:  # damaged files raise several types
+            reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+            raise CheckpointError(f"checkpoint {path} is corrupt or truncated: {reason}") from None
+        if not isinstance(state, dict) or state.get("format") != RUN_FORMAT:
+            raise CheckpointError(f"checkpoint {path} is not a run checkpoint of this project")
+        saved, here = flat_hparams(state["config"]), flat_hparams(self.config)
+        differ = sorted(k for k in saved.keys() | here.keys() if saved.get(k) != here.get(k))
+        if differ:
+            key = differ[0]
+            raise CheckpointError(
+                f"checkpoint {path} belongs to another config: {key}={saved.get(key)!r} there, {here.get(key)!r} here"
+            )
+        self.agent.load_state_dict(state["agent"])
+        self.env.rng.set_state(state["env_rng"])
+        torch.set_rng_state(state["torch_rng"])
+        self.episode = int(state["episode"])
+        self.evaluations = list(state["evaluations"])
+
+    # -- the protocol ------------------------------------------------------------
+    def evaluate(self, after_episodes: int) -> dict:
+        self.eval_env.set_seed(evaluation_seed(self.cfg.seed, after_episodes))
+        began = time.perf_counter()
+        steps = play_episodes(self.eval_env, self.agent.policy, self.starts)
+        seconds = time.perf_counter() - began
+        score = summarize(steps, self.cfg.world.max_steps, self.cfg.eval.confidence)
+        if self.logger is not None:
+            for name in ("mean", "low", "high", "capped"):
+                self.logger.log_scalar(f"eval/{name}", getattr(score, name), after_episodes)
+            self.logger.log_scalar("time/eval_seconds", seconds, after_episodes)
+            self.logger.log_scalar("time/eval_ms_per_step", 1e3 * seconds / max(int(steps.max()), 1), after_episodes)
+        return {"after_episodes": after_episodes, **score.as_dict(), "seconds": seconds, "steps": steps.tolist()}
+
+    def train_episode(self) -> dict[str, float]:
+        began = time.perf_counter()
+        rollout = self.env.rollout(self.cfg.world.max_steps, self.agent.explore, break_when_any_done=True)
+        metrics = self.agent.learn(rollout)
+        metrics["train/steps"] = float(rollout.shape[-1])
+        metrics["train/captured"] = float(rollout["next", "terminated"].any())
+        metrics["time/episode_seconds"] = time.perf_counter() - began
+        return metrics
+
+    def results(self) -> dict:
+        return {
+            "agent": self.cfg.agent.name,
+            "team": self.cfg.team.name,
+            "world": self.cfg.world.size,
+            "seed": self.cfg.seed,
+            "learns": self.agent.learns,
+            "trained_episodes": self.episode,
+            "start_states_sha1": hashlib.sha1(self.starts.numpy().tobytes()).hexdigest(),
+            "evaluations": self.evaluations,
+        }
+
+    def run(self) -> dict:
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        checkpoint = self.run_dir / CHECKPOINT
+        if checkpoint.exists():
+            self.resume(checkpoint)
+        if self.cfg.logger.tensorboard:
+            self.logger = TensorboardLogger(exp_name="tensorboard", log_dir=str(self.run_dir))
+        with sigterm_as_interrupt():
+            if not self.agent.learns and not self.evaluations:
+                # Nothing to learn: one evaluation stands for every checkpoint.
+                score = self.evaluate(0)
+                self.evaluations = [{**score, "after_episodes": c} for c in self.schedule]
+            bar = tqdm(total=self.episodes, initial=self.episode, disable=not self.progress, desc="training", unit="ep")
+            while self.episode < self.episodes:
+                metrics = self.train_episode()
+                self.episode += 1
+                if self.logger is not None:
+                    for name, value in metrics.items():
+                        self.logger.log_scalar(name, value, self.episode)
+                if self.episode in self.schedule:
+                    self.evaluations.append(self.evaluate(self.episode))
+                    write_json_atomic(self.run_dir / "results.json", self.results())
+                save_atomic(checkpoint, self.state_dict())
+                bar.update(1)
+                bar.set_postfix(steps=int(metrics["train/steps"]))
+            bar.close()
+        results = self.results()
+        write_json_atomic(self.run_dir / "results.json", results)
+        if self.logger is not None:
+            final = {f"final/mean_after_{e['after_episodes']}": e["mean"] for e in self.evaluations}
+            self.logger.experiment.add_hparams(flat_hparams(self.config), final, run_name=".")
+            self.logger.experiment.flush()
+        return results
+
+
+def run(cfg: DictConfig, run_dir: Path, progress: bool | None = None) -> dict:
+    return Experiment(cfg, run_dir, progress).run()

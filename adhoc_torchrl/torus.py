@@ -5,6 +5,8 @@ and shared by every part of the library (env, teams, features, planner).
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import torch
 
 UP, DOWN, LEFT, RIGHT, STAY = 0, 1, 2, 3, 4
@@ -15,9 +17,14 @@ NUM_MOVES = 4  # a predator's actions: up, down, left, right
 DELTAS = torch.tensor([[0, 1], [0, -1], [-1, 0], [1, 0], [0, 0]], dtype=torch.long)
 
 
+@lru_cache(maxsize=None)
+def _deltas_on(device: torch.device) -> torch.Tensor:
+    return DELTAS.to(device)
+
+
 def deltas(device: torch.device | str | None = None) -> torch.Tensor:
-    """The [5, 2] displacement table on ``device``."""
-    return DELTAS.to(device) if device is not None else DELTAS
+    """The [5, 2] displacement table on ``device`` (copied there once)."""
+    return DELTAS if device is None else _deltas_on(torch.device(device))
 
 
 def signed_offset(src: torch.Tensor, dst: torch.Tensor, size: int) -> torch.Tensor:

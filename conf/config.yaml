@@ -14,6 +14,10 @@ world:
   max_steps: 500     # step cap: a capped episode scores the cap and is counted
   prey_can_stay: false
 
+train:
+  epsilon: 0.9       # exploration of the ad hoc agent in training episodes
+  evaluate_after: [1, 50, 200]   # training episodes after which it is evaluated; training stops at the last
+
 eval:
   episodes: 100      # evaluation episodes, all played as one batch
   seed: 20240501     # fixes the evaluation start states for every agent, team and seed

@@ -1,7 +1,7 @@
 import torch
 
 from adhoc_torchrl.adhoc_env import AdHocEnv
-from adhoc_torchrl.agents import HandCodedAgent, RandomAgent
+from adhoc_torchrl.agents import HandCodedPolicy, RandomPolicy
 from adhoc_torchrl.evaluation import evaluation_start_states, play_episodes, summarize
 
 
@@ -14,10 +14,10 @@ def test_start_states_depend_on_their_seed_alone():
 def test_play_episodes_scores_steps_to_capture_and_the_cap():
     starts = evaluation_start_states(50, 5, seed=0)
     env = AdHocEnv("greedy", size=5, batch_size=50, max_steps=500, seed=0)
-    steps = play_episodes(env, HandCodedAgent(env.team, 5, torch.Generator().manual_seed(0)), starts)
+    steps = play_episodes(env, HandCodedPolicy(env.team, 5, torch.Generator().manual_seed(0)), starts)
     assert steps.shape == (50,) and (steps >= 1).all() and (steps < 500).all()
     capped_env = AdHocEnv("greedy", size=20, batch_size=50, max_steps=3, seed=0)
-    capped = play_episodes(capped_env, RandomAgent(torch.Generator().manual_seed(0)), evaluation_start_states(50, 20, 0))
+    capped = play_episodes(capped_env, RandomPolicy(torch.Generator().manual_seed(0)), evaluation_start_states(50, 20, 0))
     assert (capped == 3).all()
     assert summarize(capped, 3).capped == 50
 
@@ -25,8 +25,8 @@ def test_play_episodes_scores_steps_to_capture_and_the_cap():
 def test_handcoded_beats_random_on_the_same_starts():
     starts = evaluation_start_states(100, 10, seed=0)
     env = AdHocEnv("aware", size=10, batch_size=100, seed=0)
-    team = summarize(play_episodes(env, HandCodedAgent(env.team, 10, torch.Generator().manual_seed(0)), starts), 500)
-    rand = summarize(play_episodes(env, RandomAgent(torch.Generator().manual_seed(0)), starts), 500)
+    team = summarize(play_episodes(env, HandCodedPolicy(env.team, 10, torch.Generator().manual_seed(0)), starts), 500)
+    rand = summarize(play_episodes(env, RandomPolicy(torch.Generator().manual_seed(0)), starts), 500)
     assert team.high < rand.low
 
 
