@@ -1,0 +1,137 @@
+"""The ad hoc agent's online learning of its two models (thesis §5.3).
+
+After each episode its transitions go into the replay buffer and the models
+take ``epochs`` passes of Adam over the buffer (``data="buffer"``, SPEC.md §6)
+or over that episode alone (``data="episode"``, the thesis text's variant).
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass
+from typing import Iterator
+
+import torch
+from tensordict import TensorDictBase
+
+from adhoc_torchrl.adhoc_env import AdHocEnv
+from adhoc_torchrl.buffer import make_transition_buffer, rollout_transitions
+from adhoc_torchrl.checkpoint import load_checkpoint, save_checkpoint
+from adhoc_torchrl.losses import TeammateLoss, make_world_model_loss
+from adhoc_torchrl.model_metrics import model_metrics
+from adhoc_torchrl.models import TeammateModel, make_world_model
+from adhoc_torchrl.torus import NUM_MOVES
+from adhoc_torchrl.world import check_size
+
+DATA_CHOICES = ("buffer", "episode")
+
+
+@dataclass
+class LearnerConfig:
+    world_model: str = "mse"  # "mse" (the thesis's) or "categorical"
+    hidden: int = 128
+    lr: float = 1e-3
+    batch_size: int = 64
+    epochs: int = 1
+    data: str = "buffer"  # "buffer": all transitions so far; "episode": the last episode only
+    capacity: int = 100_000
+    capture_weight: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.data not in DATA_CHOICES:
+            raise ValueError(f"data={self.data!r} is invalid: choose one of {', '.join(DATA_CHOICES)}")
+        if isinstance(self.epochs, bool) or not isinstance(self.epochs, int) or self.epochs < 1:
+            raise ValueError(f"epochs={self.epochs!r} is invalid: must be a positive integer")
+        if not self.lr > 0:
+            raise ValueError(f"lr={self.lr!r} is invalid: must be > 0")
+
+
+class OnlineLearner:
+    """The teammate and world models, their losses, one Adam, and the buffer.
+
+    The two models share no parameters, so one Adam on the summed losses is
+    the same as one Adam each. Everything random (initial weights, batch
+    order) comes from ``seed``; the global RNG is left as it was.
+    """
+
+    def __init__(self, size: int, config: LearnerConfig | None = None, seed: int = 0):
+        self.size = check_size(size)
+        self.config = config or LearnerConfig()
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(seed)
+            self.teammate_model = TeammateModel(size, self.config.hidden)
+            self.world_model = make_world_model(self.config.world_model, size, self.config.hidden)
+        self.teammate_loss = TeammateLoss(self.teammate_model)
+        self.world_loss = make_world_model_loss(self.world_model, self.config.capture_weight)
+        params = [*self.teammate_model.parameters(), *self.world_model.parameters()]
+        self.optimizer = torch.optim.Adam(params, lr=self.config.lr)
+        self.generator = torch.Generator().manual_seed(seed)
+        self.buffer = make_transition_buffer(self.config.capacity, self.config.batch_size, self.generator)
+        self.episodes = 0
+
+    def _batches(self, episode: TensorDictBase) -> Iterator[TensorDictBase]:
+        if self.config.data == "buffer":
+            yield from self.buffer  # one shuffled pass
+            return
+        order = torch.randperm(episode.shape[0], generator=self.generator)
+        for start in range(0, episode.shape[0], self.config.batch_size):
+            yield episode[order[start : start + self.config.batch_size]]
+
+    def observe(self, rollout: TensorDictBase) -> dict[str, float]:
+        """Learn from one finished episode (an ``AdHocEnv`` rollout): -> mean losses and counts."""
+        episode = rollout_transitions(rollout)
+        if episode.shape[0] == 0:
+            raise ValueError("rollout holds no transitions: nothing to learn from")
+        self.buffer.extend(episode)
+        self.episodes += 1
+        totals: dict[str, float] = {}
+        steps = 0
+        for _ in range(self.config.epochs):
+            for batch in self._batches(episode):
+                losses = self.teammate_loss(batch).update(self.world_loss(batch))
+                loss = sum(losses.values())
+                self.optimizer.zero_grad()
+                loss.backward()
+                self.optimizer.step()
+                for key, value in losses.items():
+                    totals[key] = totals.get(key, 0.0) + value.item()
+                steps += 1
+        metrics = {f"loss/{key.removeprefix('loss_')}": total / steps for key, total in totals.items()}
+        metrics.update({"data/transitions": float(len(self.buffer)), "data/updates": float(steps)})
+        return metrics
+
+    def evaluate(self, transitions: TensorDictBase) -> dict[str, float]:
+        """Model metrics on held-out transitions (see ``model_metrics``)."""
+        return model_metrics(self.teammate_model, self.world_model, transitions)
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Checkpoint both models, the optimiser and the learner's settings."""
+        save_checkpoint(
+            path,
+            {"teammate_model": self.teammate_model, "world_model": self.world_model},
+            self.optimizer,
+            extra={"config": asdict(self.config), "episodes": self.episodes},
+        )
+
+    def load(self, path: str | os.PathLike) -> None:
+        """Restore models and optimiser saved by ``save`` (the buffer is not saved)."""
+        extra = load_checkpoint(
+            path, {"teammate_model": self.teammate_model, "world_model": self.world_model}, self.optimizer
+        )
+        self.episodes = int(extra.get("episodes", 0))
+
+
+def random_play(
+    team: str, size: int, episodes: int, seed: int, max_steps: int = 500, prey_can_stay: bool = False
+) -> TensorDictBase:
+    """``episodes`` episodes of a uniformly random ad hoc agent with ``team``: batch [episodes, T].
+
+    They run side by side in one batched env; each row is one episode (steps
+    after its end are dropped by ``rollout_transitions``). Seeded throughout.
+    """
+    env = AdHocEnv(team, size=size, batch_size=episodes, seed=seed, max_steps=max_steps, prey_can_stay=prey_can_stay)
+    generator = torch.Generator().manual_seed(seed)
+
+    def policy(tensordict: TensorDictBase) -> TensorDictBase:
+        return tensordict.set("action", torch.randint(NUM_MOVES, tensordict.batch_size, generator=generator))
+
+    return env.rollout(max_steps, policy, break_when_any_done=False)

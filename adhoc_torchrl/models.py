@@ -1,0 +1,299 @@
+"""The ad hoc agent's learned models of its teammates and of the task.
+
+- ``TeammateModel``: one network shared by the (homogeneous) teammates, from
+  a teammate's own view of the state to the distribution of its action.
+- ``WorldModel`` (thesis §4.4): regression of the change of the 10 state
+  features given the joint action; its prediction is the most likely next state.
+- ``CategoricalWorldModel``: per entity a distribution over its displacement,
+  so sampled next states are valid and the random prey is modelled as random.
+- ``CaptureHead``: part of both world models, it learns whether a state is a
+  capture so that planning never reads the true reward.
+
+The planner uses ``TeammateModel.action_probs`` / ``sample_actions`` and
+``sample_next`` of either world model; these run without autograd and loop
+over nothing but the five entities.
+"""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torch import nn
+
+from adhoc_torchrl.features import (
+    CAPTURE_FEATURES,
+    DISPLACEMENTS,
+    JOINT_ACTION_FEATURES,
+    STATE_FEATURES,
+    TEAMMATE_FEATURES,
+    capture_features,
+    joint_action_one_hot,
+    state_features,
+    teammate_features,
+)
+from adhoc_torchrl.torus import NUM_MOVES, deltas
+from adhoc_torchrl.world import NUM_ENTITIES, NUM_PREDATORS, check_size
+
+
+def mlp(inputs: int, outputs: int, hidden: int) -> nn.Sequential:
+    """Two hidden ReLU layers, linear output (the thesis's Figures 5.2 and 5.3)."""
+    if isinstance(hidden, bool) or not isinstance(hidden, int) or hidden < 1:
+        raise ValueError(f"hidden={hidden!r} is invalid: must be a positive integer")
+    return nn.Sequential(
+        nn.Linear(inputs, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, outputs)
+    )
+
+
+def sample_categorical(probs: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+    """One draw per row of ``probs[..., K]`` by inverting the CDF: -> [...] long.
+
+    Cheaper than ``torch.multinomial`` for many small distributions.
+    """
+    u = torch.rand((*probs.shape[:-1], 1), generator=generator, device=probs.device, dtype=probs.dtype)
+    return (probs.cumsum(-1) < u).sum(-1).clamp_max(probs.shape[-1] - 1)
+
+
+def clashes(positions: torch.Tensor) -> torch.Tensor:
+    """Which entities share their cell with another: [..., 5, 2] -> [..., 5] bool."""
+    same = (positions.unsqueeze(-2) == positions.unsqueeze(-3)).all(-1)  # [..., 5, 5]
+    return same.sum(-1) > 1
+
+
+def resolve_conflicts(positions: torch.Tensor, proposed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Send entities that would share a cell back to their current cell.
+
+    positions, proposed [..., 5, 2] -> (valid next positions [..., 5, 2],
+    repaired [...] bool: whether anything had to be sent back). Sending one
+    back can clash with an entity that moved into its cell, so it repeats;
+    each round sends back at least one mover, and the current (valid) state
+    is the fixed point, so five rounds suffice.
+    """
+    repaired = torch.zeros(proposed.shape[:-2], dtype=torch.bool, device=proposed.device)
+    for _ in range(NUM_ENTITIES):
+        clash = clashes(proposed)  # [..., 5]
+        if not bool(clash.any()):
+            break
+        proposed = torch.where(clash.unsqueeze(-1), positions, proposed)
+        repaired |= clash.any(-1)
+    return proposed, repaired
+
+
+def _check_state(positions: torch.Tensor, joint_action: torch.Tensor | None = None) -> None:
+    if positions.dim() != 3 or positions.shape[-2:] != (NUM_ENTITIES, 2):
+        raise ValueError(f"positions of shape {tuple(positions.shape)} are invalid: expected [B, {NUM_ENTITIES}, 2]")
+    if joint_action is not None and joint_action.shape != (*positions.shape[:-2], NUM_PREDATORS):
+        raise ValueError(
+            f"joint_action of shape {tuple(joint_action.shape)} is invalid: expected "
+            f"{[*positions.shape[:-2], NUM_PREDATORS]} (one action per predator)"
+        )
+
+
+class TeammateModel(TensorDictModuleBase):
+    """Distribution of each teammate's action, from its own view (features.teammate_features).
+
+    8 -> hidden -> hidden -> 4 with ReLU; softmax of the output gives the
+    probabilities. ``forward`` writes the logits of teammates 1..3.
+    """
+
+    kind = "teammate"
+
+    def __init__(self, size: int, hidden: int = 128):
+        super().__init__()
+        self.size = check_size(size)
+        self.hidden = hidden
+        self.net = mlp(TEAMMATE_FEATURES, NUM_MOVES, hidden)
+        self.in_keys = ["positions"]
+        self.out_keys = ["teammate_logits"]
+
+    def logits(self, positions: torch.Tensor) -> torch.Tensor:
+        """[..., 5, 2] -> [..., 3, 4] action logits of teammates 1..3."""
+        return self.net(teammate_features(positions, self.size))
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return tensordict.set(self.out_keys[0], self.logits(tensordict.get(self.in_keys[0])))
+
+    @torch.no_grad()
+    def action_probs(self, positions: torch.Tensor) -> torch.Tensor:
+        """[B, 5, 2] -> [B, 3, 4]: probabilities of teammates 1..3's actions."""
+        _check_state(positions)
+        return self.logits(positions).softmax(-1)
+
+    @torch.no_grad()
+    def sample_actions(self, positions: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+        """[B, 5, 2] -> [B, 3] long: one sampled action per teammate."""
+        return sample_categorical(self.action_probs(positions), generator)
+
+
+class CaptureHead(TensorDictModuleBase):
+    """Learned termination: the logit that a state is a capture.
+
+    It reads the state the step leads to (``("next", "positions")``), so a
+    sampled next state and its capture flag always agree; it is trained on the
+    observed next states and ``("next", "terminated")``.
+    """
+
+    def __init__(self, size: int, hidden: int = 128):
+        super().__init__()
+        self.size = check_size(size)
+        self.net = mlp(CAPTURE_FEATURES, 1, hidden)
+        self.in_keys = [("next", "positions")]
+        self.out_keys = [("next", "capture_logit")]
+
+    def logits(self, positions: torch.Tensor) -> torch.Tensor:
+        """[..., 5, 2] -> [...] capture logits."""
+        return self.net(capture_features(positions, self.size)).squeeze(-1)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return tensordict.set(self.out_keys[0], self.logits(tensordict.get(self.in_keys[0])))
+
+    @torch.no_grad()
+    def captured(self, positions: torch.Tensor) -> torch.Tensor:
+        """[..., 5, 2] -> [...] bool: the head's verdict (probability above one half)."""
+        return self.logits(positions) > 0
+
+
+class _PursuitWorldModel(TensorDictModuleBase):
+    """What both world models share: inputs, the capture head, ``sample_next``.
+
+    Inputs are the 10 state features and the 16 one-hot joint-action features.
+    Subclasses define ``forward`` (the trained output) and how to turn it into
+    next states: ``most_likely_next`` and ``_sample_proposal``.
+    """
+
+    kind: str
+    _outputs: int
+
+    def __init__(self, size: int, hidden: int = 128):
+        super().__init__()
+        self.size = check_size(size)
+        self.hidden = hidden
+        self.net = mlp(STATE_FEATURES + JOINT_ACTION_FEATURES, self._outputs, hidden)
+        self.capture_head = CaptureHead(size, hidden)
+        self.in_keys = ["positions", "joint_action"]
+
+    def _raw(self, positions: torch.Tensor, joint_action: torch.Tensor) -> torch.Tensor:
+        inputs = torch.cat((state_features(positions), joint_action_one_hot(joint_action)), dim=-1)
+        return self.net(inputs)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        output = self.raw_output(tensordict.get("positions"), tensordict.get("joint_action"))
+        return tensordict.set(self.out_keys[0], output)
+
+    def _moved(self, positions: torch.Tensor, moves: torch.Tensor) -> torch.Tensor:
+        """Cells after each entity makes its move (index into torus.DELTAS): [..., 5] -> [..., 5, 2]."""
+        return torch.remainder(positions + deltas(positions.device)[moves], self.size)
+
+    def _sample_proposal(
+        self, positions: torch.Tensor, joint_action: torch.Tensor, generator: torch.Generator | None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        raise NotImplementedError
+
+    @torch.no_grad()
+    def sample_next(
+        self, positions: torch.Tensor, joint_action: torch.Tensor, generator: torch.Generator | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """[B, 5, 2], [B, 4] -> (next positions [B, 5, 2] long, captured [B] bool).
+
+        The next state is valid (five distinct cells on the torus); ``captured``
+        is the capture head's verdict on it.
+        """
+        _check_state(positions, joint_action)
+        next_positions, _ = self._sample_proposal(positions, joint_action, generator)
+        return next_positions, self.capture_head.captured(next_positions)
+
+
+class WorldModel(_PursuitWorldModel):
+    """The thesis's world model: regression of each entity's displacement (MSE).
+
+    ``forward`` writes ``"predicted_delta"`` [..., 5, 2] (float). A prediction
+    becomes a state by rounding, adding and wrapping onto the torus. Repair,
+    never silent: an entity whose rounded displacement is no pursuit move
+    (e.g. diagonal), or whose cell would be shared, stays where it is; the
+    ``repaired`` flag of ``most_likely_next`` says where that happened. The
+    model is deterministic, so ``sample_next`` is the most likely next state
+    (its generator is unused).
+    """
+
+    kind = "mse"
+    _outputs = 2 * NUM_ENTITIES
+
+    def __init__(self, size: int, hidden: int = 128):
+        super().__init__(size, hidden)
+        self.out_keys = ["predicted_delta"]
+
+    def raw_output(self, positions: torch.Tensor, joint_action: torch.Tensor) -> torch.Tensor:
+        """[..., 5, 2], [..., 4] -> predicted displacement [..., 5, 2]."""
+        return self._raw(positions, joint_action).unflatten(-1, (NUM_ENTITIES, 2))
+
+    @torch.no_grad()
+    def most_likely_next(
+        self, positions: torch.Tensor, joint_action: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """-> (next positions [..., 5, 2] long, repaired [...] bool)."""
+        step = self.raw_output(positions, joint_action).round().long()
+        legal = step.abs().sum(-1, keepdim=True) <= 1  # [..., 5, 1]
+        proposed = torch.remainder(positions + torch.where(legal, step, 0), self.size)
+        next_positions, clashed = resolve_conflicts(positions, proposed)
+        return next_positions, clashed | ~legal.squeeze(-1).all(-1)
+
+    def _sample_proposal(self, positions, joint_action, generator):
+        return self.most_likely_next(positions, joint_action)
+
+
+class CategoricalWorldModel(_PursuitWorldModel):
+    """Per entity, a distribution over its displacement (up/down/left/right/stay).
+
+    ``forward`` writes ``"displacement_logits"`` [..., 5, 5] (entities x
+    classes in ``torus.DELTAS`` order), trained with cross-entropy. Sampling
+    draws the five moves independently, redraws worlds whose entities would
+    share a cell (up to ``max_redraws`` times: the model's distribution
+    conditioned on a valid state), and sends the entities of any world still
+    in conflict back to their cells, as ``WorldModel`` does.
+    """
+
+    kind = "categorical"
+    _outputs = NUM_ENTITIES * DISPLACEMENTS
+
+    def __init__(self, size: int, hidden: int = 128, max_redraws: int = 8):
+        super().__init__(size, hidden)
+        if isinstance(max_redraws, bool) or not isinstance(max_redraws, int) or max_redraws < 0:
+            raise ValueError(f"max_redraws={max_redraws!r} is invalid: must be an integer >= 0")
+        self.max_redraws = max_redraws
+        self.out_keys = ["displacement_logits"]
+
+    def raw_output(self, positions: torch.Tensor, joint_action: torch.Tensor) -> torch.Tensor:
+        """[..., 5, 2], [..., 4] -> displacement logits [..., 5 entities, 5 classes]."""
+        return self._raw(positions, joint_action).unflatten(-1, (NUM_ENTITIES, DISPLACEMENTS))
+
+    @torch.no_grad()
+    def displacement_probs(self, positions: torch.Tensor, joint_action: torch.Tensor) -> torch.Tensor:
+        """[..., 5, 2], [..., 4] -> [..., 5, 5]: each entity's move distribution."""
+        return self.raw_output(positions, joint_action).softmax(-1)
+
+    @torch.no_grad()
+    def most_likely_next(
+        self, positions: torch.Tensor, joint_action: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Each entity's most likely move: -> (next positions [..., 5, 2], repaired [...])."""
+        moves = self.raw_output(positions, joint_action).argmax(-1)
+        return resolve_conflicts(positions, self._moved(positions, moves))
+
+    def _sample_proposal(self, positions, joint_action, generator):
+        probs = self.displacement_probs(positions, joint_action)  # [B, 5, 5]
+        proposed = self._moved(positions, sample_categorical(probs, generator))
+        for _ in range(self.max_redraws):
+            bad = clashes(proposed).any(-1).nonzero().squeeze(-1)  # worlds to redraw
+            if bad.numel() == 0:
+                break
+            proposed[bad] = self._moved(positions[bad], sample_categorical(probs[bad], generator))
+        return resolve_conflicts(positions, proposed)
+
+
+WORLD_MODELS: dict[str, type[_PursuitWorldModel]] = {"mse": WorldModel, "categorical": CategoricalWorldModel}
+
+
+def make_world_model(kind: str, size: int, hidden: int = 128) -> _PursuitWorldModel:
+    """The world model named by config (``"mse"``: the thesis's, or ``"categorical"``)."""
+    if kind not in WORLD_MODELS:
+        raise ValueError(f"world model {kind!r} is unknown: choose one of {', '.join(WORLD_MODELS)}")
+    return WORLD_MODELS[kind](size, hidden)
