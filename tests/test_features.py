@@ -1,0 +1,93 @@
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from adhoc_torchrl.features import (
+    capture_features,
+    displacement_class,
+    joint_action_one_hot,
+    predator_features,
+    state_features,
+    teammate_features,
+)
+from adhoc_torchrl.world import sample_start_positions
+
+
+def state(*cells):
+    return torch.tensor([cells], dtype=torch.long)
+
+
+# Thesis §5.3.1 on a 5x5 torus, its "teammate 1" being predator 1 at (4, 2).
+# Prey (0, 2) lies one cell right across the edge; predator 2 at (4, 4) is
+# (0, 2) away; predator 3 at (2, 2) is (-2, 0) away; predator 0 at (0, 0) is
+# (1, -2) away, across the edge again.
+THESIS = state((0, 2), (0, 0), (4, 2), (4, 4), (2, 2))
+
+
+def test_thesis_example():
+    assert predator_features(THESIS, 5)[0, 1].tolist() == [1, 0, 0, 2, -2, 0, 1, -2]
+
+
+def test_thesis_example_is_the_first_teammate_row():
+    assert torch.equal(teammate_features(THESIS, 5)[0, 0], predator_features(THESIS, 5)[0, 1])
+
+
+def test_equal_distances_go_by_index():
+    # predators 2 and 3 swapped: both at distance 2, so the lower index comes first
+    swapped = state((0, 2), (0, 0), (4, 2), (2, 2), (4, 4))
+    assert predator_features(swapped, 5)[0, 1].tolist() == [1, 0, -2, 0, 0, 2, 1, -2]
+
+
+def test_half_way_offset_on_even_world_is_positive():
+    # 4x4: the prey is exactly half the world away along x
+    features = predator_features(state((2, 0), (0, 0), (0, 1), (3, 3), (1, 2)), 4)[0, 0]
+    assert features[:2].tolist() == [2, 0]
+    assert features[2:].tolist() == [0, 1, -1, -1, 1, 2]
+
+
+def test_batched_over_leading_dims():
+    positions = sample_start_positions(12, 7, torch.Generator().manual_seed(0)).view(3, 4, 5, 2)
+    assert torch.equal(predator_features(positions, 7).view(12, 4, 8), predator_features(positions.view(12, 5, 2), 7))
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), size=st.integers(3, 12), perm=st.permutations([1, 2, 3, 4]))
+def test_relabelling_predators_permutes_rows_only(seed, size, perm):
+    positions = sample_start_positions(1, size, torch.Generator().manual_seed(seed))
+    relabelled = positions[:, [0, *perm]]
+    before, after = predator_features(positions, size)[0], predator_features(relabelled, size)[0]
+    for new_row, old_entity in enumerate(perm):
+        old, new = before[old_entity - 1].view(4, 2), after[new_row].view(4, 2)
+        assert torch.equal(old[0], new[0])  # the prey offset
+        assert torch.equal(old[1:].abs().sum(-1), new[1:].abs().sum(-1))  # nearest first, same distances
+        assert sorted(map(tuple, old[1:].tolist())) == sorted(map(tuple, new[1:].tolist()))  # same offsets
+
+
+def test_state_features_and_one_hot():
+    assert state_features(THESIS).tolist() == [[0, 2, 0, 0, 4, 2, 4, 4, 2, 2]]
+    one_hot = joint_action_one_hot(torch.tensor([[0, 3, 1, 2]]))
+    assert one_hot.tolist() == [[1, 0, 0, 0, 0, 0, 0, 1, 0, 1, 0, 0, 0, 0, 1, 0]]
+
+
+def test_capture_features_ignore_which_predator_is_where():
+    capture = state((0, 0), (0, 1), (1, 0), (0, 4), (4, 0))
+    expected = [[-1, 0, 0, -1, 0, 1, 1, 0]]
+    for perm in ([1, 2, 3, 4], [4, 3, 2, 1], [2, 4, 1, 3]):
+        assert capture_features(capture[:, [0, *perm]], 5).tolist() == expected
+
+
+def test_displacement_class_across_the_edge():
+    before = state((0, 0), (4, 4), (2, 2), (0, 3), (3, 0))
+    after = state((0, 4), (0, 4), (2, 2), (4, 3), (3, 1))  # down, right, stay, left, up
+    assert displacement_class(before, after, 5).tolist() == [[1, 3, 4, 2, 0]]
+
+
+def test_displacement_class_rejects_jumps():
+    before = state((0, 0), (4, 4), (2, 2), (0, 3), (3, 0))
+    after = state((1, 1), (4, 4), (2, 2), (0, 3), (3, 0))
+    try:
+        displacement_class(before, after, 5)
+    except ValueError as exc:
+        assert "[1, 1]" in str(exc) and "not a pursuit move" in str(exc)
+    else:
+        raise AssertionError("a diagonal jump was accepted")

@@ -1,0 +1,176 @@
+import pytest
+import torch
+
+from adhoc_torchrl.buffer import rollout_transitions
+from adhoc_torchrl.learner import LearnerConfig, OnlineLearner, random_play
+from adhoc_torchrl.models import (
+    CategoricalWorldModel,
+    TeammateModel,
+    WorldModel,
+    clashes,
+    make_world_model,
+    resolve_conflicts,
+)
+from adhoc_torchrl.torus import deltas, manhattan, occupied
+from adhoc_torchrl.world import sample_start_positions
+
+torch.set_num_threads(1)
+
+
+def random_states(batch, size, seed):
+    generator = torch.Generator().manual_seed(seed)
+    return sample_start_positions(batch, size, generator), torch.randint(4, (batch, 4), generator=generator)
+
+
+def train(learner, data, epochs, world=True, teammate=False):
+    learner.buffer.extend(data)
+    for _ in range(epochs):
+        for batch in learner.buffer:
+            losses = {}
+            if world:
+                losses.update(learner.world_loss(batch))
+            if teammate:
+                losses.update(learner.teammate_loss(batch))
+            learner.optimizer.zero_grad()
+            sum(losses.values()).backward()
+            learner.optimizer.step()
+
+
+def free_predators(data, size):
+    """[n, 4]: the predator's target cell is empty and no other entity can enter it this step."""
+    positions = data["positions"]
+    targets = torch.remainder(positions[:, 1:] + deltas()[data["joint_action"]], size)  # [n, 4, 2]
+    shared = (targets.unsqueeze(1) == targets.unsqueeze(2)).all(-1).sum(-1) > 1
+    reachable_by_prey = manhattan(targets, positions[:, :1], size) <= 1
+    return ~(occupied(targets, positions) | shared | reachable_by_prey)
+
+
+# ---- the contract the planner relies on -------------------------------------------------
+
+
+def test_teammate_contract():
+    model = TeammateModel(6)
+    positions, _ = random_states(300, 6, 0)
+    probs = model.action_probs(positions)
+    assert probs.shape == (300, 3, 4) and not probs.requires_grad
+    assert torch.allclose(probs.sum(-1), torch.ones(300, 3))
+    first = model.sample_actions(positions, torch.Generator().manual_seed(5))
+    again = model.sample_actions(positions, torch.Generator().manual_seed(5))
+    assert first.shape == (300, 3) and first.dtype == torch.long and torch.equal(first, again)
+
+
+def test_sampled_teammate_actions_follow_the_probabilities():
+    model = TeammateModel(6)
+    positions, _ = random_states(1, 6, 1)
+    many = positions.expand(20_000, 5, 2)
+    counts = torch.bincount(model.sample_actions(many, torch.Generator().manual_seed(0))[:, 0], minlength=4)
+    assert torch.allclose(counts / 20_000, model.action_probs(positions)[0, 0], atol=0.015)
+
+
+@pytest.mark.parametrize("kind", ["mse", "categorical"])
+def test_world_contract_gives_valid_states(kind):
+    model = make_world_model(kind, 5)  # untrained: its raw proposals clash often
+    positions, joint = random_states(2000, 5, 2)
+    next_positions, captured = model.sample_next(positions, joint, torch.Generator().manual_seed(0))
+    assert next_positions.shape == (2000, 5, 2) and next_positions.dtype == torch.long
+    assert captured.shape == (2000,) and captured.dtype == torch.bool
+    assert ((next_positions >= 0) & (next_positions < 5)).all()
+    assert not clashes(next_positions).any()
+    step = (next_positions - positions).remainder(5)
+    assert ((step == 0) | (step == 1) | (step == 4)).all() and ((step != 0).sum(-1) <= 1).all()
+    again, _ = model.sample_next(positions, joint, torch.Generator().manual_seed(0))
+    assert torch.equal(next_positions, again)
+
+
+def test_bad_shapes_are_named():
+    model = WorldModel(5)
+    positions, joint = random_states(4, 5, 3)
+    with pytest.raises(ValueError, match=r"joint_action of shape \(4, 3\)"):
+        model.sample_next(positions, joint[:, :3])
+    with pytest.raises(ValueError, match=r"positions of shape \(4, 10\)"):
+        TeammateModel(5).action_probs(positions.view(4, 10))
+    with pytest.raises(ValueError, match="world model 'gaussian' is unknown"):
+        make_world_model("gaussian", 5)
+
+
+def test_conflicts_are_sent_back_until_none_remain():
+    positions = torch.tensor([[[0, 0], [1, 0], [2, 0], [4, 4], [3, 3]]])
+    # entity 1 moves onto 2's cell, 2 onto 0's: 0 stays, so 2 goes back, then 1 must too
+    proposed = torch.tensor([[[0, 0], [2, 0], [0, 0], [4, 3], [3, 3]]])
+    fixed, repaired = resolve_conflicts(positions, proposed)
+    assert fixed.tolist() == [[[0, 0], [1, 0], [2, 0], [4, 3], [3, 3]]] and repaired.tolist() == [True]
+    untouched, repaired = resolve_conflicts(positions, positions)
+    assert torch.equal(untouched, positions) and repaired.tolist() == [False]
+
+
+# ---- learning ----------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def greedy_10x10():
+    """Short random-play episodes on 10x10 (spread-out states): train and held-out sets."""
+    train = rollout_transitions(random_play("greedy", 10, 200, seed=1, max_steps=20))
+    held = rollout_transitions(random_play("greedy", 10, 60, seed=2, max_steps=20))
+    return train, held
+
+
+@pytest.mark.parametrize("kind, factor", [("mse", 4.0), ("categorical", 2.0)])
+def test_world_model_fits_a_small_data_set(greedy_10x10, kind, factor):
+    data = greedy_10x10[0][:256]
+    learner = OnlineLearner(10, LearnerConfig(world_model=kind, batch_size=64), seed=0)
+    before = learner.world_loss(data)
+    train(learner, data, epochs=60)
+    after = learner.world_loss(data)
+    for key in before.keys():
+        assert after[key] < before[key] / factor, (key, before[key].item(), after[key].item())
+
+
+def test_teammate_model_fits_a_small_data_set(greedy_10x10):
+    data = greedy_10x10[0][:256]
+    learner = OnlineLearner(10, seed=0)
+    before = learner.teammate_loss(data)["loss_teammate"]
+    train(learner, data, epochs=60, world=False, teammate=True)
+    assert learner.teammate_loss(data)["loss_teammate"] < before / 3
+
+
+@pytest.mark.parametrize("kind", ["mse", "categorical"])
+def test_predators_predicted_exactly_on_held_out_collision_free_moves(greedy_10x10, kind):
+    train_set, held = greedy_10x10
+    learner = OnlineLearner(10, LearnerConfig(world_model=kind, batch_size=128), seed=0)
+    train(learner, train_set, epochs=15)
+    predicted, _ = learner.world_model.most_likely_next(held["positions"], held["joint_action"])
+    exact = (predicted[:, 1:] == held["next", "positions"][:, 1:]).all(-1)  # [n, 4]
+    free = free_predators(held, 10)
+    assert free.sum() > 500
+    assert exact[free].float().mean() > 0.85
+
+
+def test_categorical_prey_moves_uniformly_where_nothing_blocks_it():
+    # many two-step episodes from random starts: the prey mostly roams free
+    data = rollout_transitions(random_play("greedy", 10, 2000, seed=3, max_steps=2))
+    learner = OnlineLearner(10, LearnerConfig(world_model="categorical", batch_size=128), seed=0)
+    train(learner, data, epochs=15)
+    positions, joint = random_states(4000, 10, 7)
+    clear = (manhattan(positions[:, 1:], positions[:, :1], 10) > 2).all(-1)  # no predator can block the prey
+    positions, joint = positions[clear], joint[clear]
+    assert clear.sum() > 500
+    probs = learner.world_model.displacement_probs(positions, joint)[:, 0]  # [m, 5 classes]
+    uniform = torch.tensor([0.25, 0.25, 0.25, 0.25, 0.0])
+    # a point mass on one move (what a deterministic model says) is 0.75 away
+    assert (0.5 * (probs - uniform).abs().sum(-1)).mean() < 0.25
+    samples, _ = learner.world_model.sample_next(positions, joint, torch.Generator().manual_seed(0))
+    step = (samples[:, 0] - positions[:, 0]).remainder(10)  # [m, 2]
+    code = step[:, 0] * 10 + step[:, 1]  # up (0, 1), down (0, 9), left (9, 0), right (1, 0), stay (0, 0)
+    shares = torch.bincount(code, minlength=91)[[1, 9, 90, 10, 0]] / clear.sum()
+    assert ((shares[:4] - 0.25).abs() < 0.08).all() and shares[4] < 0.15, shares
+
+
+def test_greedy_teammates_learned_on_5x5_after_a_few_dozen_episodes():
+    episodes = random_play("greedy", 5, 40, seed=11)
+    held = rollout_transitions(random_play("greedy", 5, 20, seed=12))
+    learner = OnlineLearner(5, seed=0)
+    for index in range(40):
+        learner.observe(episodes[index])
+    metrics = learner.evaluate(held)
+    assert metrics["teammate/accuracy"] > 0.8
+    assert metrics["teammate/log_likelihood"] > -0.45
