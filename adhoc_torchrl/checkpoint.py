@@ -70,7 +70,8 @@ def _check_fits(path: str, name: str, saved: dict[str, Any], module: nn.Module) 
         raise CheckpointError(
             f"checkpoint {path!r}: {name} is for world size {saved['size']}, the model is for size {wanted['size']}"
         )
-    for key in saved["shapes"].keys() | wanted["shapes"].keys():
+    extra = [key for key in saved["shapes"] if key not in wanted["shapes"]]
+    for key in [*wanted["shapes"], *extra]:  # the model's order: the first mismatch is named
         have, want = saved["shapes"].get(key), wanted["shapes"].get(key)
         if have != want:
             raise CheckpointError(f"checkpoint {path!r}: {name}.{key} has shape {have}, the model expects {want}")
