@@ -4,7 +4,6 @@ import torch
 from adhoc_torchrl.buffer import rollout_transitions
 from adhoc_torchrl.learner import LearnerConfig, OnlineLearner, random_play
 from adhoc_torchrl.models import (
-    CategoricalWorldModel,
     TeammateModel,
     WorldModel,
     clashes,
