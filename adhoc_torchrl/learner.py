@@ -103,6 +103,29 @@ class OnlineLearner:
         """Model metrics on held-out transitions (see ``model_metrics``)."""
         return model_metrics(self.teammate_model, self.world_model, transitions)
 
+    def state_dict(self) -> dict:
+        """Everything that moves, the buffer's transitions included: resuming from
+        it continues exactly where the learner stood."""
+        stored = len(self.buffer)
+        return {
+            "teammate_model": self.teammate_model.state_dict(),
+            "world_model": self.world_model.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "transitions": self.buffer[:stored] if stored else None,
+            "generator": self.generator.get_state(),
+            "episodes": self.episodes,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.teammate_model.load_state_dict(state["teammate_model"])
+        self.world_model.load_state_dict(state["world_model"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.buffer.empty()
+        if state["transitions"] is not None:
+            self.buffer.extend(state["transitions"])
+        self.generator.set_state(state["generator"])
+        self.episodes = int(state["episodes"])
+
     def save(self, path: str | os.PathLike) -> None:
         """Checkpoint both models, the optimiser and the learner's settings."""
         save_checkpoint(
