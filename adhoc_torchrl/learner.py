@@ -34,7 +34,7 @@ class LearnerConfig:
     epochs: int = 1
     data: str = "buffer"  # "buffer": all transitions so far; "episode": the last episode only
     capacity: int = 100_000
-    capture_weight: float = 1.0
+    capture_weight: float = 30.0  # BCE pos_weight: a capture is about one step in a hundred
 
     def __post_init__(self) -> None:
         if self.data not in DATA_CHOICES:

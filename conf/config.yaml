@@ -18,6 +18,16 @@ train:
   epsilon: 0.9       # exploration of the ad hoc agent in training episodes
   evaluate_after: [1, 50, 200]   # training episodes after which it is evaluated; training stops at the last
 
+learner:             # the world and teammate models of the learning agents (mcts, plastic_nn)
+  world_model: mse   # mse: the thesis's regression of the state change; categorical: a distribution per entity
+  hidden: 128
+  lr: 0.001
+  batch_size: 64
+  epochs: 1          # passes over the data after each training episode
+  data: buffer       # buffer: every transition so far; episode: the last episode only (the thesis text)
+  capacity: 100000
+  capture_weight: 30.0   # BCE pos_weight of the capture head: captures are rare
+
 eval:
   episodes: 100      # evaluation episodes, all played as one batch
   seed: 20240501     # fixes the evaluation start states for every agent, team and seed
