@@ -38,11 +38,13 @@ def main(cfg: DictConfig) -> None:
         sys.exit(f"error: {error}")
     except KeyboardInterrupt:
         sys.exit(f"interrupted: the last complete checkpoint is in {run_dir}; resume with hydra.run.dir={run_dir}")
-    for evaluation in results["evaluations"]:
+    evaluations = results["evaluations"] if results["learns"] else results["evaluations"][:1]
+    for evaluation in evaluations:
+        when = f"after {evaluation['after_episodes']} training episodes" if results["learns"] else "(learns nothing)"
         print(
-            f"{cfg.agent.name} with {cfg.team.name} on {cfg.world.size}x{cfg.world.size}, "
-            f"after {evaluation['after_episodes']} training episodes: {evaluation['mean']:.2f} steps to capture, "
-            f"90% CI [{evaluation['low']:.2f}, {evaluation['high']:.2f}], "
+            f"{cfg.agent.name} with {cfg.team.name} on {cfg.world.size}x{cfg.world.size} {when}: "
+            f"{evaluation['mean']:.2f} steps to capture, "
+            f"{evaluation['confidence']:.0%} CI [{evaluation['low']:.2f}, {evaluation['high']:.2f}], "
             f"{evaluation['capped']}/{evaluation['episodes']} capped"
         )
     print(f"results: {run_dir / 'results.json'}")

@@ -11,21 +11,14 @@ from typing import Callable
 
 import torch
 
-from adhoc_torchrl.torus import (
-    LEFT,
-    NUM_MOVES,
-    RIGHT,
-    UP,
-    DOWN,
-    axis_distance,
-    deltas,
-    direction_to_adjacent,
-    manhattan,
-    neighbours,
-    occupied,
-)
+from adhoc_torchrl.torus import DOWN, LEFT, NUM_MOVES, RIGHT, UP, cell_ids, deltas, manhattan, neighbours
 from adhoc_torchrl.paths import first_step_on_shortest_path
 from adhoc_torchrl.world import NUM_PREDATORS, PREY
+
+# The move that undoes each move, and each axis's step the positive / negative way (x, y).
+OPPOSITE = torch.tensor([DOWN, UP, RIGHT, LEFT])
+AXIS_POSITIVE = torch.tensor([RIGHT, UP])
+AXIS_NEGATIVE = torch.tensor([LEFT, DOWN])
 
 TeamPolicy = Callable[[torch.Tensor, int, "torch.Generator | None"], torch.Tensor]
 
@@ -34,16 +27,15 @@ def _random_moves(like: torch.Tensor, generator: torch.Generator | None) -> torc
     return torch.randint(NUM_MOVES, like.shape[:2], generator=generator, device=like.device)
 
 
-def _axis_step(src: torch.Tensor, dst: torch.Tensor, size: int, positive: int, negative: int):
-    """The step along one axis toward ``dst`` the shorter way round.
+def _toward_prey(predators_ids: torch.Tensor, around_ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Which predators stand next to the prey, and the move into it.
 
-    src, dst [...] coordinates -> (action [...], has_step [...]). No step when the
-    distance is zero or exactly half the world both ways.
+    predators_ids [B, 4], around_ids [B, 4] (the prey's neighbours in action
+    order) -> (adjacent [B, 4], action [B, 4]). Standing on the prey's ``a``
+    neighbour, the move into the prey is ``a``'s opposite.
     """
-    forward = torch.remainder(dst - src, size)
-    action = torch.where(2 * forward < size, positive, negative)
-    has_step = (forward != 0) & (2 * forward != size)
-    return action, has_step
+    hits = predators_ids.unsqueeze(-1) == around_ids.unsqueeze(-2)  # [B, 4 pred, 4 cells]
+    return hits.any(-1), OPPOSITE.to(hits.device)[hits.to(torch.uint8).argmax(-1)]
 
 
 def greedy(positions: torch.Tensor, size: int, generator: torch.Generator | None = None) -> torch.Tensor:
@@ -51,29 +43,31 @@ def greedy(positions: torch.Tensor, size: int, generator: torch.Generator | None
     prey = positions[:, PREY]  # [B, 2]
     predators = positions[:, PREY + 1 :]  # [B, 4, 2]
     random = _random_moves(predators, generator)
-
-    adjacent = manhattan(predators, prey.unsqueeze(1), size) == 1  # [B, 4]
-    toward_prey = direction_to_adjacent(predators, prey.unsqueeze(1).expand_as(predators), size)
+    ids = cell_ids(positions, size)  # [B, 5]
 
     cells = neighbours(prey, size)  # [B, 4 cells, 2]
-    cell_taken = occupied(cells, positions)  # [B, 4 cells]
+    around = cell_ids(cells, size)
+    adjacent, toward_prey = _toward_prey(ids[:, PREY + 1 :], around)
+    cell_taken = (around.unsqueeze(-1) == ids.unsqueeze(1)).any(-1)  # [B, 4 cells]
     dist = manhattan(predators.unsqueeze(2), cells.unsqueeze(1), size)  # [B, 4 pred, 4 cells]
     dist = dist.masked_fill(cell_taken.unsqueeze(1), torch.iinfo(dist.dtype).max)
     any_free = ~cell_taken.all(-1, keepdim=True)  # [B, 1]
     target = torch.gather(cells, 1, dist.argmin(-1).unsqueeze(-1).expand(-1, -1, 2))  # [B, 4, 2]
 
-    gap = axis_distance(predators, target, size)  # [B, 4, 2]
+    # Both axes at once: [..., 0] is x, [..., 1] is y.
+    forward = torch.remainder(target - predators, size)  # [B, 4, 2]
+    gap = torch.minimum(forward, size - forward)
+    axis_action = torch.where(2 * forward < size, AXIS_POSITIVE.to(positions.device), AXIS_NEGATIVE.to(positions.device))
+    step_cells = torch.remainder(predators.unsqueeze(2) + deltas(positions.device)[axis_action], size)  # [B, 4, 2 axes, 2]
+    step_free = ~(cell_ids(step_cells, size).unsqueeze(-1) == ids[:, None, None, :]).any(-1)  # [B, 4, 2]
+    ok = (forward != 0) & (2 * forward != size) & step_free  # an axis with a free step
+    x_ok, y_ok = ok[..., 0], ok[..., 1]
     dx, dy = gap[..., 0], gap[..., 1]
-    x_action, has_x = _axis_step(predators[..., 0], target[..., 0], size, RIGHT, LEFT)
-    y_action, has_y = _axis_step(predators[..., 1], target[..., 1], size, UP, DOWN)
-    step = deltas(positions.device)
-    x_ok = has_x & ~occupied(torch.remainder(predators + step[x_action], size), positions)
-    y_ok = has_y & ~occupied(torch.remainder(predators + step[y_action], size), positions)
 
     chosen = torch.where(
         x_ok & ((dx > dy) | ~y_ok),
-        x_action,
-        torch.where(y_ok & ((dx <= dy) | ~x_ok), y_action, random),
+        axis_action[..., 0],
+        torch.where(y_ok & ((dx <= dy) | ~x_ok), axis_action[..., 1], random),
     )
     return torch.where(adjacent, toward_prey, torch.where(any_free, chosen, random))
 
@@ -109,7 +103,7 @@ def aware(positions: torch.Tensor, size: int, generator: torch.Generator | None 
     cells = neighbours(prey, size)  # [B, 4, 2]
     dest = torch.gather(cells, 1, assign_destinations(positions, size).unsqueeze(-1).expand(-1, -1, 2))
     at_dest = (predators == dest).all(-1)
-    toward_prey = direction_to_adjacent(predators, prey.unsqueeze(1).expand_as(predators), size)
+    _, toward_prey = _toward_prey(cell_ids(predators, size), cell_ids(cells, size))
     path_action, found = first_step_on_shortest_path(positions, dest, size)
     return torch.where(at_dest, toward_prey, torch.where(found, path_action, random))
 

@@ -52,18 +52,14 @@ def neighbours(cells: torch.Tensor, size: int) -> torch.Tensor:
     return torch.remainder(cells.unsqueeze(-2) + deltas(cells.device)[:NUM_MOVES], size)
 
 
+def cell_ids(cells: torch.Tensor, size: int) -> torch.Tensor:
+    """Flat cell ids ``x * N + y``: [..., 2] -> [...]. One compare tests a cell."""
+    return cells[..., 0] * size + cells[..., 1]
+
+
 def occupied(cells: torch.Tensor, positions: torch.Tensor) -> torch.Tensor:
     """Whether each cell holds an entity.
 
     cells [B, K, 2], positions [B, E, 2] -> [B, K] bool.
     """
     return (cells.unsqueeze(-2) == positions.unsqueeze(-3)).all(-1).any(-1)
-
-
-def direction_to_adjacent(src: torch.Tensor, dst: torch.Tensor, size: int) -> torch.Tensor:
-    """Action index that moves ``src`` onto an adjacent ``dst`` ([..., 2] -> [...]).
-
-    Only meaningful where the two cells are adjacent; elsewhere it returns UP.
-    """
-    hits = (neighbours(src, size) == dst.unsqueeze(-2)).all(-1)  # [..., 4]
-    return hits.to(torch.uint8).argmax(-1)
