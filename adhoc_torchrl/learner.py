@@ -111,7 +111,7 @@ class OnlineLearner:
             "teammate_model": self.teammate_model.state_dict(),
             "world_model": self.world_model.state_dict(),
             "optimizer": self.optimizer.state_dict(),
-            "transitions": self.buffer[:stored] if stored else None,
+            "transitions": self.buffer[:stored].clone() if stored else None,  # a copy: a view would save all the storage
             "generator": self.generator.get_state(),
             "episodes": self.episodes,
         }
