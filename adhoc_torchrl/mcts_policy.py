@@ -1,0 +1,63 @@
+"""UCT planning as a TorchRL policy: state in, predator 0's action out."""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from tensordict.utils import NestedKey
+
+from adhoc_torchrl.search import SearchConfig, uct_search
+from adhoc_torchrl.simulator import Simulator
+
+
+class MCTSPolicy(TensorDictModuleBase):
+    """Plans every decision with batched UCT over ``simulator``.
+
+    Reads ``"positions"`` ([B, 5, 2]) and writes ``"action"`` ([B], the ad hoc
+    agent's move), ``"root_visits"`` and ``"root_values"`` ([B, 4]: playouts
+    through each root action and their mean return), so it drops into
+    ``env.rollout(policy=...)`` of ``AdHocEnv`` or a collector. A row whose
+    ``"terminated"`` entry (if the tensordict has one) is set is not searched:
+    action 0, zero visits and values.
+
+    Root parallelism: when fewer than ``parallel_batch`` states come in, each
+    is searched in ``parallel_batch // B`` trees sharing its playouts, so a
+    single env's decision is still one batched search. The policy owns its
+    generator (seeded by ``seed``): same seed, same states, same actions.
+    """
+
+    def __init__(
+        self,
+        simulator: Simulator,
+        playouts: int = 1000,
+        depth: int = 10,
+        c: float = 10.0,
+        width: int = 8,
+        parallel_batch: int = 64,
+        seed: int | None = None,
+        device: torch.device | str = "cpu",
+        in_key: NestedKey = "positions",
+        action_key: NestedKey = "action",
+    ):
+        super().__init__()
+        if isinstance(parallel_batch, bool) or not isinstance(parallel_batch, int) or parallel_batch < 1:
+            raise ValueError(f"parallel_batch={parallel_batch!r} is invalid: must be an integer >= 1")
+        self.simulator = simulator
+        self.config = SearchConfig(playouts=playouts, depth=depth, c=c, width=width)
+        self.parallel_batch = parallel_batch
+        self.generator = torch.Generator(device=device)
+        self.generator.manual_seed(seed if seed is not None else int(torch.empty((), dtype=torch.int64).random_()))
+        self.in_keys = [in_key]
+        self.out_keys = [action_key, "root_visits", "root_values"]
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        positions = tensordict.get(self.in_keys[0])
+        terminated = tensordict.get("terminated", None)
+        if terminated is not None:
+            terminated = terminated.reshape(positions.shape[0])
+        trees = max(1, self.parallel_batch // max(positions.shape[0], 1))
+        result = uct_search(self.simulator, positions, self.config, self.generator, terminated, trees)
+        tensordict.set(self.out_keys[0], result.action)
+        tensordict.set("root_visits", result.visits.to(torch.float32))
+        tensordict.set("root_values", result.values.to(torch.float32))
+        return tensordict

@@ -1,0 +1,96 @@
+"""What a planner plans over: a batched generative model of the ad hoc agent's MDP.
+
+The search only ever calls ``Simulator.step``; whether the step comes from the
+true rules or from learned networks is the simulator's business. The pursuit
+simulators are a composition of two parts, so the three planning agents share
+everything but the parts they learn:
+
+- a *teammate sampler* ``(positions[B, 5, 2], generator) -> actions[B, 3]``
+  (predators 1..3), and
+- *dynamics* ``(positions[B, 5, 2], joint_action[B, 4], generator) ->
+  (next_positions[B, 5, 2], captured[B])``.
+
+The reward is the task's: -1 for a step that does not capture, 0 for the one
+that does. With learned dynamics "captured" is the world model's own
+prediction, so the ``mcts`` agent never reads the true rules or reward.
+"""
+from __future__ import annotations
+
+from functools import partial
+from typing import Callable, Protocol
+
+import torch
+
+from adhoc_torchrl.teams import TeamPolicy
+from adhoc_torchrl.torus import NUM_MOVES
+from adhoc_torchrl.world import check_size, transition
+
+TeammateSampler = Callable[[torch.Tensor, "torch.Generator | None"], torch.Tensor]
+Dynamics = Callable[[torch.Tensor, torch.Tensor, "torch.Generator | None"], tuple[torch.Tensor, torch.Tensor]]
+
+
+class Simulator(Protocol):
+    """A batched, sampled step of the MDP the planning agent acts in.
+
+    ``step(states[B, ...], actions[B], generator) -> (next_states[B, ...],
+    reward[B] float, terminated[B] bool)``. States are integer tensors of a fixed
+    per-state shape; two sampled next states are the same outcome when they are
+    equal element-wise (with the same reward and termination).
+    """
+
+    num_actions: int
+
+    def step(
+        self, states: torch.Tensor, actions: torch.Tensor, generator: torch.Generator | None
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]: ...
+
+
+class PursuitSimulator:
+    """Pursuit as seen by predator 0: teammates sampled, then one step of ``dynamics``."""
+
+    num_actions = NUM_MOVES
+
+    def __init__(self, teammates: TeammateSampler, dynamics: Dynamics):
+        self.teammates = teammates
+        self.dynamics = dynamics
+
+    def step(
+        self, states: torch.Tensor, actions: torch.Tensor, generator: torch.Generator | None
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        joint = torch.cat((actions.view(-1, 1), self.teammates(states, generator)), dim=-1)  # [B, 4]
+        next_states, captured = self.dynamics(states, joint, generator)
+        return next_states, captured.to(torch.float32) - 1.0, captured
+
+
+def _team_teammates(team: TeamPolicy, size: int, positions: torch.Tensor, generator) -> torch.Tensor:
+    return team(positions, size, generator)[:, 1:]
+
+
+def _true_dynamics(size: int, prey_can_stay: bool, positions, joint, generator):
+    return transition(positions, joint, size, generator, prey_can_stay)
+
+
+def true_teammates(team: TeamPolicy, size: int) -> TeammateSampler:
+    """The hand-coded team's own rule for predators 1..3."""
+    return partial(_team_teammates, team, check_size(size))
+
+
+def true_dynamics(size: int, prey_can_stay: bool = False) -> Dynamics:
+    """The world's rules (``world.transition``)."""
+    return partial(_true_dynamics, check_size(size), bool(prey_can_stay))
+
+
+def plastic_simulator(team: TeamPolicy, size: int, prey_can_stay: bool = False) -> PursuitSimulator:
+    """PLASTIC-Model: true dynamics and the true teammate policy."""
+    return PursuitSimulator(true_teammates(team, size), true_dynamics(size, prey_can_stay))
+
+
+def plastic_nn_simulator(teammate_model, size: int, prey_can_stay: bool = False) -> PursuitSimulator:
+    """PLASTIC-Model(NN): true dynamics, teammates sampled from a learned ``TeammateModel``."""
+    return PursuitSimulator(teammate_model.sample_actions, true_dynamics(size, prey_can_stay))
+
+
+def learned_simulator(world_model, teammate_model) -> PursuitSimulator:
+    """The thesis's agent: a learned ``WorldModel`` (or ``CategoricalWorldModel``) and
+    ``TeammateModel``; nothing of the true rules or reward."""
+    return PursuitSimulator(teammate_model.sample_actions, world_model.sample_next)
