@@ -1,0 +1,153 @@
+import math
+
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from mdps import BACK, FORWARD, SAFE, gamble, race
+from sequential_uct import Node, sequential_uct
+
+from adhoc_torchrl.search import SearchConfig, uct_search, uct_select
+from adhoc_torchrl.simulator import plastic_simulator
+from adhoc_torchrl.teams import greedy
+from adhoc_torchrl.world import sample_start_positions
+
+
+def _gen(seed: int) -> torch.Generator:
+    return torch.Generator().manual_seed(seed)
+
+
+def _roots(batch: int) -> torch.Tensor:
+    return torch.zeros(batch, 1, dtype=torch.long)  # state 0 of a tabular MDP
+
+
+def _formula(visits, sums, c):
+    """UCT by hand: unvisited first (lowest index), then the first maximum of the formula."""
+    node = Node(torch.zeros(1, 1), 0.0, False, len(visits))
+    node.visits, node.value_sums = list(visits), list(sums)
+    return node.select(c)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.tuples(st.integers(0, 3), st.integers(-6, 0)), min_size=4, max_size=4),
+    st.sampled_from([0.0, 0.5, 1.0, 10.0]),
+)
+def test_uct_choice_is_the_formula(stats, c):
+    visits = [float(n) for n, _ in stats]
+    sums = [float(n * v) for n, v in stats]  # whole mean values: ties are common
+    chosen = uct_select(torch.tensor([visits], dtype=torch.float64), torch.tensor([sums], dtype=torch.float64), c)
+    assert int(chosen) == _formula(visits, sums, c)
+
+
+def test_uct_choice_unvisited_first_and_ties_in_index_order():
+    visits = torch.tensor([[3.0, 0.0, 5.0, 0.0], [2.0, 2.0, 2.0, 2.0], [1.0, 4.0, 1.0, 4.0]], dtype=torch.float64)
+    sums = torch.tensor([[0.0, 0.0, 0.0, 0.0], [-2.0, -2.0, -2.0, -2.0], [-1.0, -4.0, -1.0, -4.0]], dtype=torch.float64)
+    assert uct_select(visits, sums, 1.0).tolist() == [1, 0, 0]
+    n, q, big = 5.0, -1.0, 20.0  # exact values: action 1's bonus beats action 0's higher mean
+    expected = int(q + math.sqrt(math.log(n + big) / n) < -0.9 + math.sqrt(math.log(n + big) / big))
+    got = uct_select(torch.tensor([[big, n]], dtype=torch.float64), torch.tensor([[-0.9 * big, q * n]], dtype=torch.float64), 1.0)
+    assert int(got) == 1 - expected
+
+
+@pytest.mark.parametrize("width", [1, 8])
+@pytest.mark.parametrize("mdp", [race(), race(slip=0.3), gamble()], ids=["chain", "slippery", "gamble"])
+def test_batch_one_is_the_sequential_oracle_exactly(mdp, width):
+    config = SearchConfig(playouts=150, depth=3, c=2.0, width=width)
+    result = uct_search(mdp, _roots(1), config, _gen(7))
+    action, visits, values = sequential_uct(mdp, _roots(1)[0], 150, 3, 2.0, width, _gen(7))
+    assert result.visits[0].tolist() == visits
+    assert result.values[0].tolist() == pytest.approx(values, abs=1e-12)
+    assert int(result.action) == action
+
+
+@pytest.mark.parametrize("prey_can_stay", [False, True])
+def test_pursuit_batch_one_is_the_sequential_oracle_exactly(prey_can_stay):
+    sim = plastic_simulator(greedy, 5, prey_can_stay)
+    root = sample_start_positions(1, 5, _gen(3))
+    result = uct_search(sim, root, SearchConfig(playouts=40, width=2), _gen(11))
+    action, visits, values = sequential_uct(sim, root[0], 40, 10, 10.0, 2, _gen(11))
+    assert result.visits[0].tolist() == visits
+    assert result.values[0].tolist() == pytest.approx(values, abs=1e-12)
+    assert int(result.action) == action
+
+
+def test_batched_agrees_with_sequential_oracle_within_sampling_error():
+    mdp, runs, config = race(slip=0.3), 64, SearchConfig(playouts=30, depth=3, c=2.0)
+    batched = uct_search(mdp, _roots(runs), config, _gen(0)).values  # [runs, 2]
+    g = _gen(1)
+    oracle = torch.tensor(
+        [sequential_uct(mdp, _roots(1)[0], 30, 3, 2.0, config.width, g)[2] for _ in range(runs)],
+        dtype=torch.float64,
+    )
+    se = torch.sqrt(batched.var(0) / runs + oracle.var(0) / runs)
+    assert ((batched.mean(0) - oracle.mean(0)).abs() <= 4 * se + 1e-9).all()
+
+
+def test_values_with_a_random_transition_converge_to_the_truth():
+    mdp = gamble()
+    truth = mdp.q_values()
+    errors = []
+    for playouts in (10, 100, 1000):
+        result = uct_search(mdp, _roots(16), SearchConfig(playouts=playouts), _gen(0))
+        errors.append((result.values - truth).abs().mean(0))  # [2], mean over 16 roots
+    assert (errors[2] < errors[1]).all() and (errors[1] < errors[0]).all()
+    assert (errors[2] < 0.15).all()
+    assert (result.action == SAFE).all()
+
+
+@pytest.mark.parametrize("slip, tolerance", [(0.0, 0.05), (0.3, 0.25)], ids=["deterministic", "slippery"])
+def test_chain_value_of_the_best_action_converges(slip, tolerance):
+    mdp = race(slip=slip)
+    best = mdp.q_values()[FORWARD]
+    errors = []
+    for playouts in (10, 100, 1000):
+        result = uct_search(mdp, _roots(16), SearchConfig(playouts=playouts, depth=3, c=2.0), _gen(0))
+        errors.append(float((result.values[:, FORWARD] - best).abs().mean()))
+        assert result.visits.sum(-1).eq(playouts).all()
+    assert errors[2] < errors[1] < errors[0] and errors[2] < tolerance
+    assert (result.action == FORWARD).all() and (result.values[:, BACK] < result.values[:, FORWARD]).all()
+
+
+def test_same_seed_same_result_and_seeds_matter():
+    sim = plastic_simulator(greedy, 10)
+    roots = sample_start_positions(8, 10, _gen(0))
+    config = SearchConfig(playouts=30)
+    first, again, other = (uct_search(sim, roots, config, _gen(s)) for s in (5, 5, 6))
+    assert torch.equal(first.action, again.action) and torch.equal(first.values, again.values)
+    assert torch.equal(first.visits, again.visits)
+    assert not torch.equal(first.values, other.values)
+
+
+def test_root_parallelism_shares_the_playouts():
+    mdp = gamble()
+    result = uct_search(mdp, _roots(3), SearchConfig(playouts=50), _gen(0), trees=4)
+    assert result.visits.sum(-1).tolist() == [50, 50, 50]
+    capped = uct_search(mdp, _roots(2), SearchConfig(playouts=3), _gen(0), trees=10)
+    assert capped.visits.sum(-1).tolist() == [3, 3]
+
+
+def test_terminal_roots_are_not_searched():
+    mdp = gamble()
+    terminal = torch.tensor([False, True, False])
+    result = uct_search(mdp, _roots(3), SearchConfig(playouts=20), _gen(0), terminal=terminal)
+    assert result.visits[1].tolist() == [0, 0] and result.values[1].tolist() == [0, 0]
+    assert int(result.action[1]) == 0
+    assert result.visits[[0, 2]].sum(-1).tolist() == [20, 20]
+    all_terminal = uct_search(mdp, _roots(2), SearchConfig(playouts=20), _gen(0), terminal=torch.ones(2, dtype=torch.bool))
+    assert all_terminal.action.tolist() == [0, 0] and all_terminal.visits.sum() == 0
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [dict(playouts=0), dict(playouts=-5), dict(depth=0), dict(c=-0.1), dict(c=float("nan")), dict(width=0),
+     dict(playouts=2.5)],
+)
+def test_invalid_settings_are_refused(kwargs):
+    with pytest.raises(ValueError, match=next(iter(kwargs))):
+        SearchConfig(**kwargs)
+
+
+def test_invalid_tree_count_is_refused():
+    with pytest.raises(ValueError, match="trees"):
+        uct_search(gamble(), _roots(1), SearchConfig(playouts=4), _gen(0), trees=0)
