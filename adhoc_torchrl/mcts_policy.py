@@ -20,9 +20,13 @@ class MCTSPolicy(TensorDictModuleBase):
     ``"terminated"`` entry (if the tensordict has one) is set is not searched:
     action 0, zero visits and values.
 
-    Root parallelism: when fewer than ``parallel_batch`` states come in, each
-    is searched in ``parallel_batch // B`` trees sharing its playouts, so a
-    single env's decision is still one batched search. The policy owns its
+    Root parallelism: B states are searched in ``trees_for(B)`` trees each,
+    sharing each state's playouts, so that a search steps about
+    ``parallel_batch`` states at a time (simulator calls are far cheaper per
+    state in big batches) while every tree keeps ``min_tree_playouts``
+    playouts. A single env's decision is thus still one batched search;
+    ``bench/planner.py`` checks that its decisions agree with a one-tree
+    search's as often as two one-tree searches agree. The policy owns its
     generator (seeded by ``seed``): same seed, same states, same actions.
     """
 
@@ -33,29 +37,35 @@ class MCTSPolicy(TensorDictModuleBase):
         depth: int = 10,
         c: float = 10.0,
         width: int = 8,
-        parallel_batch: int = 64,
+        parallel_batch: int = 1024,
+        min_tree_playouts: int = 8,
         seed: int | None = None,
         device: torch.device | str = "cpu",
         in_key: NestedKey = "positions",
         action_key: NestedKey = "action",
     ):
         super().__init__()
-        if isinstance(parallel_batch, bool) or not isinstance(parallel_batch, int) or parallel_batch < 1:
-            raise ValueError(f"parallel_batch={parallel_batch!r} is invalid: must be an integer >= 1")
+        for name, value in (("parallel_batch", parallel_batch), ("min_tree_playouts", min_tree_playouts)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name}={value!r} is invalid: must be an integer >= 1")
         self.simulator = simulator
         self.config = SearchConfig(playouts=playouts, depth=depth, c=c, width=width)
-        self.parallel_batch = parallel_batch
+        self.parallel_batch, self.min_tree_playouts = parallel_batch, min_tree_playouts
         self.generator = torch.Generator(device=device)
         self.generator.manual_seed(seed if seed is not None else int(torch.empty((), dtype=torch.int64).random_()))
         self.in_keys = [in_key]
         self.out_keys = [action_key, "root_visits", "root_values"]
+
+    def trees_for(self, batch: int) -> int:
+        """Trees per state when ``batch`` states are searched together."""
+        return max(1, min(self.parallel_batch // max(batch, 1), self.config.playouts // self.min_tree_playouts))
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         positions = tensordict.get(self.in_keys[0])
         terminated = tensordict.get("terminated", None)
         if terminated is not None:
             terminated = terminated.reshape(positions.shape[0])
-        trees = max(1, self.parallel_batch // max(positions.shape[0], 1))
+        trees = self.trees_for(positions.shape[0])
         result = uct_search(self.simulator, positions, self.config, self.generator, terminated, trees)
         tensordict.set(self.out_keys[0], result.action)
         tensordict.set("root_visits", result.visits.to(torch.float32))

@@ -55,6 +55,7 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[10, 20])
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--playouts", type=int, default=1000)
+    parser.add_argument("--depth", type=int, default=10)
     parser.add_argument("--max-steps", type=int, default=500)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
@@ -63,7 +64,7 @@ def main() -> None:
         for agent in ("greedy", "plastic"):
             env = AdHocEnv("greedy", size=size, batch_size=args.episodes, seed=args.seed, max_steps=args.max_steps)
             if agent == "plastic":
-                policy = MCTSPolicy(plastic_simulator(greedy, size), playouts=args.playouts, seed=args.seed)
+                policy = MCTSPolicy(plastic_simulator(greedy, size), playouts=args.playouts, depth=args.depth, seed=args.seed)
                 choose = lambda td: policy(td)["action"]  # noqa: E731
             else:
                 choose = lambda td: greedy(td["positions"], size, env.rng)[:, 0]  # noqa: E731

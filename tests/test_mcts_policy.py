@@ -92,11 +92,12 @@ def test_terminated_rows_are_not_searched():
 
 def test_single_state_uses_root_parallelism():
     td = TensorDict(positions=sample_start_positions(1, 5, _gen(0)), batch_size=[1])
-    out = MCTSPolicy(plastic_simulator(greedy, 5), playouts=64, parallel_batch=8, seed=0)(td)
-    assert out["root_visits"].sum() == 64
+    policy = MCTSPolicy(plastic_simulator(greedy, 5), playouts=64, parallel_batch=16, min_tree_playouts=8, seed=0)
+    assert [policy.trees_for(b) for b in (1, 2, 16, 100)] == [8, 8, 1, 1]
+    assert policy(td)["root_visits"].sum() == 64
 
 
-@pytest.mark.parametrize("kwargs", [dict(playouts=0), dict(depth=0), dict(c=-1.0), dict(parallel_batch=0)])
+@pytest.mark.parametrize("kwargs", [dict(playouts=0), dict(depth=0), dict(c=-1.0), dict(parallel_batch=0), dict(min_tree_playouts=0)])
 def test_invalid_settings_are_refused(kwargs):
     with pytest.raises(ValueError, match=next(iter(kwargs))):
         MCTSPolicy(plastic_simulator(greedy, 5), **kwargs)

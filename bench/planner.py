@@ -1,0 +1,156 @@
+"""How fast is a UCT decision? (issue 4)
+
+For N = 5, 10, 20 and for the true simulator (``plastic``: the rules and the
+greedy team) and the learned one (``mcts``: a categorical world model and a
+teammate model, untrained, seeded; their cost does not depend on their
+weights), on 100 states from all-greedy play:
+
+- ``oracle``: the sequential UCT of the tests (Python tree, batch-1 simulator
+  calls), ms per decision;
+- ``b1``: one state at a time, as ``MCTSPolicy`` searches it (root parallelism);
+- ``b100/1``: 100 states in one search, one tree each, amortised per decision;
+- ``b100``: 100 states as ``MCTSPolicy`` searches them (``parallel_batch // 100``
+  trees each), amortised;
+- ``floor``: the simulated steps of the ``b100`` search, timed as bare
+  simulator calls at the simulator's most efficient batch size (for the learned
+  simulator: the models' sampling passes alone);
+- ``agree``: how often a configuration picks the same root action as an
+  independent one-tree search, next to how often two one-tree searches with
+  different seeds agree (the noise level): decision quality of root parallelism.
+
+    PYTHONPATH=. python bench/planner.py [--quick]
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from sequential_uct import sequential_uct  # noqa: E402
+
+from adhoc_torchrl.mcts_policy import MCTSPolicy  # noqa: E402
+from adhoc_torchrl.search import SearchConfig, uct_search  # noqa: E402
+from adhoc_torchrl.simulator import learned_simulator, plastic_simulator  # noqa: E402
+from adhoc_torchrl.teams import greedy  # noqa: E402
+from adhoc_torchrl.world import sample_start_positions, transition  # noqa: E402
+
+
+class Counted:
+    """A simulator that counts the states it steps."""
+
+    def __init__(self, simulator):
+        self.simulator, self.num_actions, self.steps = simulator, simulator.num_actions, 0
+
+    def step(self, states, actions, generator):
+        self.steps += states.shape[0]
+        return self.simulator.step(states, actions, generator)
+
+
+def greedy_play_states(count: int, size: int, seed: int) -> torch.Tensor:
+    """States met in all-greedy episodes: each start played on for 0..29 steps."""
+    g = torch.Generator().manual_seed(seed)
+    positions = sample_start_positions(count, size, g)
+    stop = torch.randint(30, (count,), generator=g)
+    for t in range(30):
+        nxt, _ = transition(positions, greedy(positions, size, g), size, g)
+        positions = torch.where((t < stop).view(-1, 1, 1), nxt, positions)
+    return positions
+
+
+def seconds(fn, repeat: int = 1) -> float:
+    start = time.perf_counter()
+    for _ in range(repeat):
+        fn()
+    return (time.perf_counter() - start) / repeat
+
+
+def per_state_floor(simulator, size: int, batches=(256, 1024, 4096, 16384)) -> float:
+    """Seconds per simulated state at the most efficient batch size."""
+    g = torch.Generator().manual_seed(0)
+    best = float("inf")
+    for batch in batches:
+        states = greedy_play_states(batch, size, 1)
+        actions = torch.randint(simulator.num_actions, (batch,), generator=g)
+        simulator.step(states, actions, g)  # warm-up
+        best = min(best, seconds(lambda: simulator.step(states, actions, g), repeat=3) / batch)
+    return best
+
+
+def learned(size: int):
+    try:
+        from adhoc_torchrl.models import CategoricalWorldModel, TeammateModel
+    except ImportError:
+        return None
+    torch.manual_seed(0)
+    return learned_simulator(CategoricalWorldModel(size), TeammateModel(size))
+
+
+def bench(name: str, simulator, size: int, states: torch.Tensor, config: SearchConfig, args) -> dict:
+    batch = states.shape[0]
+    policy = MCTSPolicy(simulator, playouts=config.playouts, depth=config.depth, c=config.c, width=config.width)
+    trees_b100, trees_b1 = policy.trees_for(batch), policy.trees_for(1)
+    g = lambda seed: torch.Generator().manual_seed(seed)  # noqa: E731
+    row = dict(N=size, sim=name)
+
+    og = g(9)
+    row["oracle"] = 1e3 * seconds(
+        lambda: [sequential_uct(simulator, s, config.playouts, config.depth, config.c, config.width, og)
+                 for s in states[: args.oracle_states]]
+    ) / args.oracle_states
+    row["b1"] = 1e3 * seconds(
+        lambda: [uct_search(simulator, s[None], config, g(3), trees=trees_b1) for s in states[: args.b1_states]]
+    ) / args.b1_states
+
+    one_tree = {}
+    row["b100/1"] = 1e3 * seconds(lambda: one_tree.setdefault("a", uct_search(simulator, states, config, g(1)))) / batch
+    counted = Counted(simulator)
+    policy_run = {}
+    row["b100"] = 1e3 * seconds(
+        lambda: policy_run.setdefault("r", uct_search(counted, states, config, g(2), trees=trees_b100))
+    ) / batch
+    row["floor"] = 1e3 * counted.steps * per_state_floor(simulator, size) / batch
+
+    reference = uct_search(simulator, states, config, g(4)).action
+    b1_config = uct_search(simulator, states, config, g(5), trees=trees_b1).action
+    agree = lambda result: 100.0 * float((result == reference).double().mean())  # noqa: E731
+    row["agree 1-tree"] = agree(one_tree["a"].action)
+    row[f"agree b100 ({trees_b100} trees)"] = agree(policy_run["r"].action)
+    row[f"agree b1 ({trees_b1} trees)"] = agree(b1_config)
+    return row
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--quick", action="store_true", help="100 playouts, N = 5 and 10: a smoke run")
+    parser.add_argument("--sizes", type=int, nargs="+")
+    parser.add_argument("--playouts", type=int)
+    parser.add_argument("--depth", type=int, default=10)
+    parser.add_argument("--oracle-states", type=int, default=1)
+    parser.add_argument("--b1-states", type=int, default=5)
+    args = parser.parse_args()
+    sizes = args.sizes or ([5, 10] if args.quick else [5, 10, 20])
+    config = SearchConfig(playouts=args.playouts or (100 if args.quick else 1000), depth=args.depth)
+    print(f"{config}, torch threads {torch.get_num_threads()}; times in ms per decision", flush=True)
+
+    header = None
+    for size in sizes:
+        states = greedy_play_states(100, size, seed=size)
+        for name, simulator in (("true", plastic_simulator(greedy, size)), ("learned", learned(size))):
+            if simulator is None:
+                print(f"N={size} learned: no adhoc_torchrl.models on this branch; skipped", flush=True)
+                continue
+            row = bench(name, simulator, size, states, config, args)
+            if header is None:
+                header = list(row) + ["oracle/b100", "b100/floor"]
+                print(" | ".join(header), flush=True)
+            ratios = [row["oracle"] / row["b100"], row["b100"] / row["floor"]]
+            cells = [f"{v:.1f}" if isinstance(v, float) else str(v) for v in list(row.values()) + ratios]
+            print(" | ".join(cells), flush=True)
+
+
+if __name__ == "__main__":
+    main()
