@@ -13,6 +13,9 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from adhoc_torchrl.adhoc_env import AdHocEnv
+from adhoc_torchrl.learner import LearnerConfig, OnlineLearner
+from adhoc_torchrl.mcts_policy import MCTSPolicy
+from adhoc_torchrl.simulator import Simulator, learned_simulator, plastic_nn_simulator, plastic_simulator
 from adhoc_torchrl.teams import TeamPolicy
 from adhoc_torchrl.torus import NUM_MOVES
 
@@ -110,9 +113,61 @@ def _handcoded(cfg, env: AdHocEnv) -> AdHocAgent:
     return AdHocAgent(HandCodedPolicy(env.team, env.size, generator), generator)
 
 
+class LearningAgent(AdHocAgent):
+    """A planner over models that ``learner`` updates after every training episode."""
+
+    learns = True
+
+    def __init__(self, policy: TensorDictModuleBase, generator: torch.Generator, learner: OnlineLearner, epsilon: float):
+        super().__init__(policy, generator, epsilon)
+        self.learner = learner
+
+    def learn(self, rollout: TensorDictBase) -> dict[str, float]:
+        return self.learner.observe(rollout)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {**super().state_dict(), "learner": self.learner.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        self.learner.load_state_dict(state["learner"])
+
+
+def _planner(cfg, simulator: Simulator, generator: torch.Generator) -> MCTSPolicy:
+    """``MCTSPolicy`` with the agent config's ``planner`` settings, on the agent's stream."""
+    return MCTSPolicy(simulator, generator=generator, **cfg.agent.planner)
+
+
+def _plastic(cfg, env: AdHocEnv) -> AdHocAgent:
+    generator = agent_generator(cfg, env)
+    simulator = plastic_simulator(env.team, env.size, env.prey_can_stay)
+    return AdHocAgent(_planner(cfg, simulator, generator), generator)
+
+
+def _learning_planner(cfg, env: AdHocEnv, simulator_of) -> LearningAgent:
+    generator = agent_generator(cfg, env)
+    learner = OnlineLearner(env.size, LearnerConfig(**cfg.agent.learner), seed=int(cfg.seed))
+    policy = _planner(cfg, simulator_of(learner), generator)
+    return LearningAgent(policy, generator, learner, float(cfg.train.epsilon))
+
+
+def _plastic_nn(cfg, env: AdHocEnv) -> LearningAgent:
+    return _learning_planner(cfg, env, lambda l: plastic_nn_simulator(l.teammate_model, env.size, env.prey_can_stay))
+
+
+def _mcts(cfg, env: AdHocEnv) -> LearningAgent:
+    return _learning_planner(cfg, env, lambda l: learned_simulator(l.world_model, l.teammate_model))
+
+
 AgentBuilder = Callable[[Any, AdHocEnv], AdHocAgent]
 
-AGENTS: dict[str, AgentBuilder] = {"random": _random, "handcoded": _handcoded}
+AGENTS: dict[str, AgentBuilder] = {
+    "random": _random,
+    "handcoded": _handcoded,
+    "plastic": _plastic,
+    "plastic_nn": _plastic_nn,
+    "mcts": _mcts,
+}
 
 
 def make_agent(cfg, env: AdHocEnv) -> AdHocAgent:

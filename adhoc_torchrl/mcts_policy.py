@@ -26,8 +26,9 @@ class MCTSPolicy(TensorDictModuleBase):
     state in big batches) while every tree keeps ``min_tree_playouts``
     playouts. A single env's decision is thus still one batched search;
     ``bench/planner.py`` checks that its decisions agree with a one-tree
-    search's as often as two one-tree searches agree. The policy owns its
-    generator (seeded by ``seed``): same seed, same states, same actions.
+    search's as often as two one-tree searches agree. It draws from
+    ``generator`` if given (an agent's stream), else from its own, seeded by
+    ``seed``: same seed, same states, same actions.
     """
 
     def __init__(
@@ -40,6 +41,7 @@ class MCTSPolicy(TensorDictModuleBase):
         parallel_batch: int = 1024,
         min_tree_playouts: int = 8,
         seed: int | None = None,
+        generator: torch.Generator | None = None,
         device: torch.device | str = "cpu",
         in_key: NestedKey = "positions",
         action_key: NestedKey = "action",
@@ -51,8 +53,10 @@ class MCTSPolicy(TensorDictModuleBase):
         self.simulator = simulator
         self.config = SearchConfig(playouts=playouts, depth=depth, c=c, width=width)
         self.parallel_batch, self.min_tree_playouts = parallel_batch, min_tree_playouts
-        self.generator = torch.Generator(device=device)
-        self.generator.manual_seed(seed if seed is not None else int(torch.empty((), dtype=torch.int64).random_()))
+        if generator is None:
+            generator = torch.Generator(device=device)
+            generator.manual_seed(seed if seed is not None else int(torch.empty((), dtype=torch.int64).random_()))
+        self.generator = generator
         self.in_keys = [in_key]
         self.out_keys = [action_key, "root_visits", "root_values"]
 
