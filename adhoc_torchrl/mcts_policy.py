@@ -1,0 +1,77 @@
+"""UCT planning as a TorchRL policy: state in, predator 0's action out."""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from tensordict.utils import NestedKey
+
+from adhoc_torchrl.search import SearchConfig, uct_search
+from adhoc_torchrl.simulator import Simulator
+
+
+class MCTSPolicy(TensorDictModuleBase):
+    """Plans every decision with batched UCT over ``simulator``.
+
+    Reads ``"positions"`` ([B, 5, 2]) and writes ``"action"`` ([B], the ad hoc
+    agent's move), ``"root_visits"`` and ``"root_values"`` ([B, 4]: playouts
+    through each root action and their mean return), so it drops into
+    ``env.rollout(policy=...)`` of ``AdHocEnv`` or a collector. A row whose
+    ``"terminated"`` entry (if the tensordict has one) is set is not searched:
+    action 0, zero visits and values.
+
+    Root parallelism: B states are searched in ``trees_for(B)`` trees each,
+    sharing each state's playouts, so that a search steps about
+    ``parallel_batch`` states at a time (simulator calls are far cheaper per
+    state in big batches) while every tree keeps ``min_tree_playouts``
+    playouts. A single env's decision is thus still one batched search;
+    ``bench/planner.py`` checks that its decisions agree with a one-tree
+    search's as often as two one-tree searches agree. It draws from
+    ``generator`` if given (an agent's stream), else from its own, seeded by
+    ``seed``: same seed, same states, same actions.
+    """
+
+    def __init__(
+        self,
+        simulator: Simulator,
+        playouts: int = 1000,
+        depth: int = 10,
+        c: float = 10.0,
+        width: int = 8,
+        parallel_batch: int = 1024,
+        min_tree_playouts: int = 8,
+        seed: int | None = None,
+        generator: torch.Generator | None = None,
+        device: torch.device | str = "cpu",
+        in_key: NestedKey = "positions",
+        action_key: NestedKey = "action",
+    ):
+        super().__init__()
+        for name, value in (("parallel_batch", parallel_batch), ("min_tree_playouts", min_tree_playouts)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name}={value!r} is invalid: must be an integer >= 1")
+        self.simulator = simulator
+        self.config = SearchConfig(playouts=playouts, depth=depth, c=c, width=width)
+        self.parallel_batch, self.min_tree_playouts = parallel_batch, min_tree_playouts
+        if generator is None:
+            generator = torch.Generator(device=device)
+            generator.manual_seed(seed if seed is not None else int(torch.empty((), dtype=torch.int64).random_()))
+        self.generator = generator
+        self.in_keys = [in_key]
+        self.out_keys = [action_key, "root_visits", "root_values"]
+
+    def trees_for(self, batch: int) -> int:
+        """Trees per state when ``batch`` states are searched together."""
+        return max(1, min(self.parallel_batch // max(batch, 1), self.config.playouts // self.min_tree_playouts))
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        positions = tensordict.get(self.in_keys[0])
+        terminated = tensordict.get("terminated", None)
+        if terminated is not None:
+            terminated = terminated.reshape(positions.shape[0])
+        trees = self.trees_for(positions.shape[0])
+        result = uct_search(self.simulator, positions, self.config, self.generator, terminated, trees)
+        tensordict.set(self.out_keys[0], result.action)
+        tensordict.set("root_visits", result.visits.to(torch.float32))
+        tensordict.set("root_values", result.values.to(torch.float32))
+        return tensordict
