@@ -13,6 +13,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from adhoc_torchrl.adhoc_env import AdHocEnv
+from adhoc_torchrl.buffer import rollout_transitions
 from adhoc_torchrl.learner import LearnerConfig, OnlineLearner
 from adhoc_torchrl.mcts_policy import MCTSPolicy
 from adhoc_torchrl.simulator import Simulator, learned_simulator, plastic_nn_simulator, plastic_simulator
@@ -123,7 +124,9 @@ class LearningAgent(AdHocAgent):
         self.learner = learner
 
     def learn(self, rollout: TensorDictBase) -> dict[str, float]:
-        return self.learner.observe(rollout)
+        """Score the models on the new episode before learning from it (held out), then learn."""
+        held_out = self.learner.evaluate(rollout_transitions(rollout))
+        return {**{f"heldout/{k}": v for k, v in held_out.items()}, **self.learner.observe(rollout)}
 
     def state_dict(self) -> dict[str, Any]:
         return {**super().state_dict(), "learner": self.learner.state_dict()}
@@ -135,7 +138,7 @@ class LearningAgent(AdHocAgent):
 
 def _planner(cfg, simulator: Simulator, generator: torch.Generator) -> MCTSPolicy:
     """``MCTSPolicy`` with the agent config's ``planner`` settings, on the agent's stream."""
-    return MCTSPolicy(simulator, generator=generator, **cfg.agent.planner)
+    return MCTSPolicy(simulator, generator=generator, **cfg.planner)
 
 
 def _plastic(cfg, env: AdHocEnv) -> AdHocAgent:
@@ -146,7 +149,7 @@ def _plastic(cfg, env: AdHocEnv) -> AdHocAgent:
 
 def _learning_planner(cfg, env: AdHocEnv, simulator_of) -> LearningAgent:
     generator = agent_generator(cfg, env)
-    learner = OnlineLearner(env.size, LearnerConfig(**cfg.agent.learner), seed=int(cfg.seed))
+    learner = OnlineLearner(env.size, LearnerConfig(**cfg.learner), seed=int(cfg.seed))
     policy = _planner(cfg, simulator_of(learner), generator)
     return LearningAgent(policy, generator, learner, float(cfg.train.epsilon))
 

@@ -198,6 +198,7 @@ class Experiment:
                 # Nothing to learn: one evaluation stands for every checkpoint.
                 score = self.evaluate(0)
                 self.evaluations = [{**score, "after_episodes": c} for c in self.schedule]
+                save_atomic(checkpoint, self.state_dict())
             bar = tqdm(total=self.episodes, initial=self.episode, disable=not self.progress, desc="training", unit="ep")
             while self.episode < self.episodes:
                 metrics = self.train_episode()

@@ -18,6 +18,14 @@ train:
   epsilon: 0.9       # exploration of the ad hoc agent in training episodes
   evaluate_after: [1, 50, 200]   # training episodes after which it is evaluated; training stops at the last
 
+planner:             # UCT of the planning agents (mcts, plastic, plastic_nn), thesis §5.3
+  playouts: 1000     # per decision
+  depth: 10          # random rollout steps after the tree
+  c: 10.0            # UCT exploration constant
+  width: 8           # distinct sampled outcomes kept below one (node, action)
+  parallel_batch: 1024   # root parallelism: trees per state = parallel_batch // states searched
+  min_tree_playouts: 8   # ... but no tree with fewer playouts than this
+
 learner:             # the world and teammate models of the learning agents (mcts, plastic_nn)
   world_model: mse   # mse: the thesis's regression of the state change; categorical: a distribution per entity
   hidden: 128

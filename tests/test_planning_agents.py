@@ -1,16 +1,14 @@
 import pytest
-from omegaconf import OmegaConf
 
 from adhoc_torchrl.adhoc_env import AdHocEnv
 from adhoc_torchrl.agents import make_agent
 from adhoc_torchrl.mcts_policy import MCTSPolicy
+from conftest import compose_config
 
 
 @pytest.mark.parametrize("name, learns", [("plastic", False), ("plastic_nn", True), ("mcts", True)])
 def test_planning_agents_build_from_their_configs(name, learns):
-    agent_cfg = OmegaConf.load(f"conf/agent/{name}.yaml")
-    agent_cfg.planner.playouts = 8
-    cfg = OmegaConf.create({"seed": 0, "agent": agent_cfg, "train": {"epsilon": 0.9}})
+    cfg = compose_config(f"agent={name}", "planner.playouts=8")
     env = AdHocEnv("greedy", size=5, batch_size=2, seed=0, max_steps=4)
     agent = make_agent(cfg, env)
     assert isinstance(agent.policy, MCTSPolicy) and agent.learns == learns

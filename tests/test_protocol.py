@@ -31,3 +31,52 @@ def test_checkpoint_of_another_config_is_refused(tmp_path):
     torch.save(first.state_dict(), tmp_path / CHECKPOINT)
     with pytest.raises(CheckpointError, match=r"another config: seed=1 there, 2 here"):
         run(compose_config("agent=random", "eval.episodes=5", "seed=2"), tmp_path, progress=False)
+
+
+FAST = ("world='5'", "eval.episodes=6", "planner.playouts=16", "world.max_steps=60", "train.evaluate_after=[1,3]")
+
+
+def event_tags(run_dir):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tags = set()
+    for events in (run_dir / "tensorboard").glob("events.out.tfevents.*"):
+        accumulator = EventAccumulator(str(events))
+        accumulator.Reload()
+        tags |= set(accumulator.Tags()["scalars"])
+    return tags
+
+
+@pytest.mark.parametrize("agent", ["handcoded", "random", "plastic", "plastic_nn", "mcts"])
+def test_end_to_end_run_directory(agent, tmp_path):
+    results = run(compose_config(f"agent={agent}", *FAST), tmp_path, progress=False)
+    assert [e["after_episodes"] for e in results["evaluations"]] == [1, 3]
+    assert all(len(e["steps"]) == 6 for e in results["evaluations"])
+    assert (tmp_path / "results.json").exists() and (tmp_path / CHECKPOINT).exists()
+    tags = event_tags(tmp_path)
+    assert {"eval/mean", "eval/low", "eval/high", "eval/capped", "time/eval_seconds"} <= tags
+    if results["learns"]:
+        assert results["trained_episodes"] == 3
+        assert {"train/steps", "time/episode_seconds", "loss/teammate", "loss/capture", "heldout/teammate/accuracy"} <= tags
+
+
+def test_interrupted_run_resumes_to_the_same_numbers(tmp_path, monkeypatch):
+    overrides = ("agent=mcts", *FAST, "train.evaluate_after=[2,4]")
+    straight = run(compose_config(*overrides), tmp_path / "straight", progress=False)
+
+    calls = {"n": 0}
+    original = Experiment.train_episode
+
+    def interrupted(self):
+        calls["n"] += 1
+        if calls["n"] == 4:  # Ctrl-C during the 4th episode: the 3rd one's checkpoint stands
+            raise KeyboardInterrupt
+        return original(self)
+
+    monkeypatch.setattr(Experiment, "train_episode", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run(compose_config(*overrides), tmp_path / "resumed", progress=False)
+    assert torch.load(tmp_path / "resumed" / CHECKPOINT, weights_only=False)["episode"] == 3
+    monkeypatch.setattr(Experiment, "train_episode", original)
+    resumed = run(compose_config(*overrides), tmp_path / "resumed", progress=False)
+    assert [e["steps"] for e in resumed["evaluations"]] == [e["steps"] for e in straight["evaluations"]]
