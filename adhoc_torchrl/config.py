@@ -7,6 +7,8 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
+from adhoc_torchrl.learner import LearnerConfig
+from adhoc_torchrl.search import SearchConfig
 from adhoc_torchrl.world import MIN_SIZE
 
 GROUPS = ("agent", "team", "world")
@@ -57,6 +59,14 @@ def _check_int(cfg: DictConfig, key: str, minimum: int) -> None:
         raise ConfigError(f"{key}={value!r} is invalid: must be an integer >= {minimum}")
 
 
+def _check_section(cfg: DictConfig, section: str, build) -> None:
+    """Build a section's settings object; its one-line ValueError names the key."""
+    try:
+        build(cfg[section])
+    except (ValueError, TypeError) as error:
+        raise ConfigError(f"{section}.{error}") from None
+
+
 def validate(cfg: DictConfig, known_agents, known_teams) -> None:
     """Check the composed config's values."""
     if cfg.agent.name not in known_agents:
@@ -75,5 +85,9 @@ def validate(cfg: DictConfig, known_agents, known_teams) -> None:
         raise ConfigError(f"train.evaluate_after={after} is invalid: must be a non-empty list of integers >= 1")
     if not 0 < float(cfg.eval.confidence) < 1:
         raise ConfigError(f"eval.confidence={cfg.eval.confidence} is invalid: must lie strictly between 0 and 1")
+    _check_section(cfg, "planner", lambda p: SearchConfig(p.playouts, p.depth, p.c, p.width))
+    _check_int(cfg, "planner.parallel_batch", 1)
+    _check_int(cfg, "planner.min_tree_playouts", 1)
+    _check_section(cfg, "learner", lambda l: LearnerConfig(**l))
     if str(cfg.device) != "cpu" and not str(cfg.device).startswith("cuda"):
         raise ConfigError(f"device={cfg.device} is invalid: choose cpu or cuda[:index]")
