@@ -77,3 +77,45 @@ def validate(cfg: DictConfig, known_agents, known_teams) -> None:
         raise ConfigError(f"eval.confidence={cfg.eval.confidence} is invalid: must lie strictly between 0 and 1")
     if str(cfg.device) != "cpu" and not str(cfg.device).startswith("cuda"):
         raise ConfigError(f"device={cfg.device} is invalid: choose cpu or cuda[:index]")
+    if cfg.agent.name == "dqn":
+        check_dqn(cfg.agent)
+
+
+DQN_LOSSES = ("l2", "l1", "smooth_l1")
+
+
+def check_dqn(agent: DictConfig) -> None:
+    """Check ``agent=dqn``'s hyperparameters (``conf/agent/dqn.yaml``)."""
+
+    def number(key: str, integer: bool = False):
+        value = agent[key]
+        kinds = (int,) if integer else (int, float)
+        if isinstance(value, bool) or not isinstance(value, kinds):
+            raise ConfigError(f"agent.{key}={value!r} is invalid: must be {'an integer' if integer else 'a number'}")
+        return value
+
+    for key in ("hidden", "layers", "batch_size", "capacity", "eps_steps"):
+        if number(key, integer=True) < 1:
+            raise ConfigError(f"agent.{key}={agent[key]!r} is invalid: must be an integer >= 1")
+    if number("learning_starts", integer=True) < 0:
+        raise ConfigError(f"agent.learning_starts={agent.learning_starts!r} is invalid: must be an integer >= 0")
+    if not number("lr") > 0:
+        raise ConfigError(f"agent.lr={agent.lr!r} is invalid: must be > 0")
+    if not 0 <= number("gamma") < 1:
+        raise ConfigError(f"agent.gamma={agent.gamma!r} is invalid: must lie in [0, 1)")
+    if not number("updates_per_step") > 0:
+        raise ConfigError(f"agent.updates_per_step={agent.updates_per_step!r} is invalid: must be > 0")
+    target = agent.target_update
+    if target != "soft" and (isinstance(target, bool) or not isinstance(target, int) or target < 1):
+        raise ConfigError(f"agent.target_update={target!r} is invalid: must be an integer >= 1 (hard update every so many gradient steps) or soft")
+    if not 0 < number("tau") <= 1:
+        raise ConfigError(f"agent.tau={agent.tau!r} is invalid: must lie in (0, 1]")
+    for key in ("eps_init", "eps_end"):
+        if not 0 <= number(key) <= 1:
+            raise ConfigError(f"agent.{key}={agent[key]!r} is invalid: must lie in [0, 1]")
+    if agent.eps_end > agent.eps_init:
+        raise ConfigError(f"agent.eps_end={agent.eps_end!r} is invalid: must be <= agent.eps_init={agent.eps_init!r}")
+    if agent.loss_function not in DQN_LOSSES:
+        raise ConfigError(f"agent.loss_function={agent.loss_function!r} is invalid: choose one of {', '.join(DQN_LOSSES)}")
+    if not isinstance(agent.double_dqn, bool):
+        raise ConfigError(f"agent.double_dqn={agent.double_dqn!r} is invalid: must be true or false")
