@@ -112,7 +112,13 @@ def _handcoded(cfg, env: AdHocEnv) -> AdHocAgent:
 
 AgentBuilder = Callable[[Any, AdHocEnv], AdHocAgent]
 
-AGENTS: dict[str, AgentBuilder] = {"random": _random, "handcoded": _handcoded}
+def _dqn(cfg, env: AdHocEnv):
+    from adhoc_torchrl.dqn import build_dqn  # torchrl's objectives load only when asked for
+
+    return build_dqn(cfg, env)
+
+
+AGENTS: dict[str, AgentBuilder] = {"random": _random, "handcoded": _handcoded, "dqn": _dqn}
 
 
 def make_agent(cfg, env: AdHocEnv) -> AdHocAgent:
