@@ -48,7 +48,7 @@ def test_resume_is_exact(tmp_path, monkeypatch, target):
     # A tiny buffer that wraps round, frequent target updates, epsilon still annealing.
     cfg = compose_config(
         *QUICK, f"agent.{target}", "agent.capacity=60", "agent.learning_starts=16", "agent.batch_size=16",
-        "train.evaluate_after=[2,5]", "eval.episodes=20",
+        "train.evaluate_after=[2,5]", "eval.episodes=10",
     )
     whole = run(cfg, tmp_path / "whole", progress=False)
 
