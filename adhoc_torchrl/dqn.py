@@ -187,7 +187,7 @@ class DQNAgent:
             "optimizer": self.optimizer.state_dict(),
             "egreedy": self.egreedy.state_dict(),
             "updater_counter": getattr(self.updater, "counter", None),
-            "transitions": self.buffer[:stored] if stored else None,
+            "transitions": self.buffer[:stored].clone() if stored else None,  # a copy: a view would save all the storage
             "writer": self.buffer._writer.state_dict(),
             "generator": self.generator.get_state(),
             "env_steps": self.env_steps,

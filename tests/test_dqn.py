@@ -1,4 +1,6 @@
 """agent=dqn: TorchRL's DQN in the ad hoc slot, trained through the protocol loop."""
+import io
+
 import pytest
 import torch
 from tensordict import TensorDict
@@ -117,3 +119,13 @@ def test_bad_hyperparameter_on_the_command_line(tmp_path):
     result = train("agent=dqn", "agent.lr=0", cwd=tmp_path)
     lines = result.stderr.strip().splitlines()
     assert result.returncode != 0 and len(lines) == 1 and "agent.lr=0 is invalid: must be > 0" in lines[0], result.stderr
+
+
+def test_checkpoint_holds_the_transitions_not_the_whole_storage():
+    experiment = Experiment(compose_config(*QUICK), None)  # capacity 100000
+    experiment.train_episode()
+    state = experiment.agent.state_dict()
+    buffer = io.BytesIO()
+    torch.save(state["transitions"], buffer)
+    assert len(state["transitions"]) == experiment.agent.env_steps
+    assert len(buffer.getvalue()) < 1000 * experiment.agent.env_steps + 100_000  # a view would save 100000 rows
