@@ -14,6 +14,7 @@ from tensordict.nn import TensorDictModuleBase
 
 from adhoc_torchrl.adhoc_env import AdHocEnv
 from adhoc_torchrl.buffer import rollout_transitions
+from adhoc_torchrl.dqn import build_dqn
 from adhoc_torchrl.learner import LearnerConfig, OnlineLearner
 from adhoc_torchrl.mcts_policy import MCTSPolicy
 from adhoc_torchrl.simulator import Simulator, learned_simulator, plastic_nn_simulator, plastic_simulator
@@ -170,6 +171,7 @@ AGENTS: dict[str, AgentBuilder] = {
     "plastic": _plastic,
     "plastic_nn": _plastic_nn,
     "mcts": _mcts,
+    "dqn": build_dqn,
 }
 
 
