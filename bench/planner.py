@@ -2,8 +2,8 @@
 
 For N = 5, 10, 20 and for the true simulator (``plastic``: the rules and the
 greedy team) and the learned one (``mcts``: a categorical world model and a
-teammate model, untrained, seeded; their cost does not depend on their
-weights), on 100 states from all-greedy play:
+teammate model, trained for one epoch on 20 random-play episodes of 100
+steps, seeded), on 100 states from all-greedy play:
 
 - ``oracle``: the sequential UCT of the tests (Python tree, batch-1 simulator
   calls), ms per decision;
@@ -32,6 +32,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from sequential_uct import sequential_uct  # noqa: E402
 
+from adhoc_torchrl.learner import LearnerConfig, OnlineLearner, random_play  # noqa: E402
 from adhoc_torchrl.mcts_policy import MCTSPolicy  # noqa: E402
 from adhoc_torchrl.search import SearchConfig, uct_search  # noqa: E402
 from adhoc_torchrl.simulator import learned_simulator, plastic_simulator  # noqa: E402
@@ -81,12 +82,11 @@ def per_state_floor(simulator, size: int, batches=(256, 1024, 4096, 16384)) -> f
 
 
 def learned(size: int):
-    try:
-        from adhoc_torchrl.models import CategoricalWorldModel, TeammateModel
-    except ImportError:
-        return None
-    torch.manual_seed(0)
-    return learned_simulator(CategoricalWorldModel(size), TeammateModel(size))
+    """The ``mcts`` agent's simulator, its models fitted a little so that their
+    capture head and outcome spread look like a trained agent's, not noise."""
+    learner = OnlineLearner(size, LearnerConfig(world_model="categorical"), seed=0)
+    learner.observe(random_play("greedy", size, episodes=20, seed=0, max_steps=100))
+    return learned_simulator(learner.world_model, learner.teammate_model)
 
 
 def bench(name: str, simulator, size: int, states: torch.Tensor, config: SearchConfig, args) -> dict:
@@ -140,9 +140,6 @@ def main() -> None:
     for size in sizes:
         states = greedy_play_states(100, size, seed=size)
         for name, simulator in (("true", plastic_simulator(greedy, size)), ("learned", learned(size))):
-            if simulator is None:
-                print(f"N={size} learned: no adhoc_torchrl.models on this branch; skipped", flush=True)
-                continue
             row = bench(name, simulator, size, states, config, args)
             if header is None:
                 header = list(row) + ["oracle/b100", "b100/floor"]
