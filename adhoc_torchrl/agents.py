@@ -17,7 +17,8 @@ from adhoc_torchrl.buffer import rollout_transitions
 from adhoc_torchrl.dqn import build_dqn
 from adhoc_torchrl.learner import LearnerConfig, OnlineLearner
 from adhoc_torchrl.mcts_policy import MCTSPolicy
-from adhoc_torchrl.simulator import Simulator, learned_simulator, plastic_nn_simulator, plastic_simulator
+from adhoc_torchrl.search import RolloutPolicy
+from adhoc_torchrl.simulator import Simulator, learned_simulator, plastic_nn_simulator, plastic_simulator, team_rollout
 from adhoc_torchrl.teams import TeamPolicy
 from adhoc_torchrl.torus import NUM_MOVES
 
@@ -137,21 +138,25 @@ class LearningAgent(AdHocAgent):
         self.learner.load_state_dict(state["learner"])
 
 
-def _planner(cfg, simulator: Simulator, generator: torch.Generator) -> MCTSPolicy:
-    """``MCTSPolicy`` with the agent config's ``planner`` settings, on the agent's stream."""
-    return MCTSPolicy(simulator, generator=generator, **cfg.planner)
+def _planner(cfg, simulator: Simulator, generator: torch.Generator, team_rollout: RolloutPolicy) -> MCTSPolicy:
+    """``MCTSPolicy`` with the ``planner`` settings, on the agent's stream. ``planner.rollout``
+    picks the rollout moves: uniformly random (the thesis) or the team's way, as the
+    agent knows it (``team_rollout``)."""
+    settings = dict(cfg.planner)
+    rollout = settings.pop("rollout")
+    return MCTSPolicy(simulator, generator=generator, rollout_policy=team_rollout if rollout == "team" else None, **settings)
 
 
 def _plastic(cfg, env: AdHocEnv) -> AdHocAgent:
     generator = agent_generator(cfg, env)
     simulator = plastic_simulator(env.team, env.size, env.prey_can_stay)
-    return AdHocAgent(_planner(cfg, simulator, generator), generator)
+    return AdHocAgent(_planner(cfg, simulator, generator, team_rollout(env.team, env.size)), generator)
 
 
 def _learning_planner(cfg, env: AdHocEnv, simulator_of) -> LearningAgent:
     generator = agent_generator(cfg, env)
     learner = OnlineLearner(env.size, LearnerConfig(**cfg.learner), seed=int(cfg.seed))
-    policy = _planner(cfg, simulator_of(learner), generator)
+    policy = _planner(cfg, simulator_of(learner), generator, learner.teammate_model.sample_as_team)
     return LearningAgent(policy, generator, learner, float(cfg.train.epsilon))
 
 

@@ -12,10 +12,19 @@ from adhoc_torchrl.search import SearchConfig
 from adhoc_torchrl.world import MIN_SIZE
 
 GROUPS = ("agent", "team", "world")
+CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 
 
 class ConfigError(ValueError):
     """A bad setting; its message is one line."""
+
+
+def compose_config(*overrides: str) -> DictConfig:
+    """The training script's config with ``overrides``, composed in-process (tests, benchmarks)."""
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
+        return compose(config_name="config", overrides=quote_group_values(list(overrides)))
 
 
 def group_options(conf_dir: Path, group: str) -> list[str]:
@@ -86,6 +95,8 @@ def validate(cfg: DictConfig, known_agents, known_teams) -> None:
     if not 0 < float(cfg.eval.confidence) < 1:
         raise ConfigError(f"eval.confidence={cfg.eval.confidence} is invalid: must lie strictly between 0 and 1")
     _check_section(cfg, "planner", lambda p: SearchConfig(p.playouts, p.depth, p.c, p.width))
+    if cfg.planner.rollout not in ("random", "team"):
+        raise ConfigError(f"planner.rollout={cfg.planner.rollout} is invalid: choose random or team")
     _check_int(cfg, "planner.parallel_batch", 1)
     _check_int(cfg, "planner.min_tree_playouts", 1)
     _check_section(cfg, "learner", lambda l: LearnerConfig(**l))

@@ -6,7 +6,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
-from adhoc_torchrl.search import SearchConfig, uct_search
+from adhoc_torchrl.search import RolloutPolicy, SearchConfig, uct_search
 from adhoc_torchrl.simulator import Simulator
 
 
@@ -24,7 +24,8 @@ class MCTSPolicy(TensorDictModuleBase):
     sharing each state's playouts, so that a search steps about
     ``parallel_batch`` states at a time (simulator calls are far cheaper per
     state in big batches) while every tree keeps ``min_tree_playouts``
-    playouts. A single env's decision is thus still one batched search;
+    playouts. Rollouts are uniformly random unless a ``rollout_policy`` is
+    given. A single env's decision is thus still one batched search;
     ``bench/planner.py`` checks that its decisions agree with a one-tree
     search's as often as two one-tree searches agree. It draws from
     ``generator`` if given (an agent's stream), else from its own, seeded by
@@ -45,12 +46,14 @@ class MCTSPolicy(TensorDictModuleBase):
         device: torch.device | str = "cpu",
         in_key: NestedKey = "positions",
         action_key: NestedKey = "action",
+        rollout_policy: RolloutPolicy | None = None,
     ):
         super().__init__()
         for name, value in (("parallel_batch", parallel_batch), ("min_tree_playouts", min_tree_playouts)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name}={value!r} is invalid: must be an integer >= 1")
         self.simulator = simulator
+        self.rollout_policy = rollout_policy
         self.config = SearchConfig(playouts=playouts, depth=depth, c=c, width=width)
         self.parallel_batch, self.min_tree_playouts = parallel_batch, min_tree_playouts
         if generator is None:
@@ -70,7 +73,9 @@ class MCTSPolicy(TensorDictModuleBase):
         if terminated is not None:
             terminated = terminated.reshape(positions.shape[0])
         trees = self.trees_for(positions.shape[0])
-        result = uct_search(self.simulator, positions, self.config, self.generator, terminated, trees)
+        result = uct_search(
+            self.simulator, positions, self.config, self.generator, terminated, trees, self.rollout_policy
+        )
         tensordict.set(self.out_keys[0], result.action)
         tensordict.set("root_visits", result.visits.to(torch.float32))
         tensordict.set("root_values", result.values.to(torch.float32))

@@ -28,6 +28,7 @@ from adhoc_torchrl.features import (
     TEAMMATE_FEATURES,
     capture_features,
     joint_action_one_hot,
+    predator_features,
     state_features,
     teammate_features,
 )
@@ -122,6 +123,18 @@ class TeammateModel(TensorDictModuleBase):
     def sample_actions(self, positions: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
         """[B, 5, 2] -> [B, 3] long: one sampled action per teammate."""
         return sample_categorical(self.action_probs(positions), generator)
+
+    @torch.no_grad()
+    def own_probs(self, positions: torch.Tensor) -> torch.Tensor:
+        """[B, 5, 2] -> [B, 4]: how the (homogeneous) teammates would act in predator 0's
+        place: the same network on predator 0's own view."""
+        _check_state(positions)
+        return self.net(predator_features(positions, self.size)[..., 0, :]).softmax(-1)
+
+    @torch.no_grad()
+    def sample_as_team(self, positions: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+        """[B, 5, 2] -> [B] long: predator 0's move drawn from ``own_probs``."""
+        return sample_categorical(self.own_probs(positions), generator)
 
 
 class CaptureHead(TensorDictModuleBase):

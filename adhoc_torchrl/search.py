@@ -19,7 +19,8 @@ The rules, shared with the sequential oracle in the tests:
   width ends the descent without entering the tree, so the returns below a full
   chance node stay samples of the true outcome distribution.
 - From where the descent ended (unless terminal) a rollout takes up to
-  ``depth`` uniformly random actions, stopping at termination.
+  ``depth`` actions, stopping at termination: uniformly random (the thesis), or
+  drawn from a ``rollout_policy`` ``(states, generator) -> actions``.
 - The return of a playout from a node is the undiscounted sum of its rewards
   from there on; it is added to every (node, action) on the path.
 - The action played is the root action with the best mean return (ties: lowest
@@ -33,10 +34,14 @@ statistics are summed before the action is chosen.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import torch
 
 from adhoc_torchrl.simulator import Simulator
+
+
+RolloutPolicy = Callable[[torch.Tensor, "torch.Generator | None"], torch.Tensor]
 
 
 @dataclass(frozen=True)
@@ -109,6 +114,7 @@ def _playout(
     state_shape: torch.Size,
     config: SearchConfig,
     generator: torch.Generator | None,
+    rollout_policy: RolloutPolicy | None = None,
 ) -> None:
     """One playout in each tree of ``rows`` ([M] tree indices): descend, expand, roll out, back up."""
     trees, device = forest.size.shape[0], forest.state.device
@@ -158,7 +164,7 @@ def _playout(
         leaf_live[rows[stop]] = ~terminated[stop]
         rows, node = rows[go_on], onward[go_on]
 
-    total = prefix + _rollout(simulator, leaf, leaf_live, state_shape, config.depth, generator)
+    total = prefix + _rollout(simulator, leaf, leaf_live, state_shape, config.depth, generator, rollout_policy)
     edge, before = (torch.cat(parts) for parts in zip(*path))
     tree = edge // (forest.nodes * forest.num_actions)
     # a path visits each (tree, node) once, so these flat ids are distinct
@@ -173,15 +179,20 @@ def _rollout(
     state_shape: torch.Size,
     depth: int,
     generator: torch.Generator | None,
+    rollout_policy: RolloutPolicy | None = None,
 ) -> torch.Tensor:
-    """Sum of rewards of up to ``depth`` uniformly random steps from each live ``start`` ([T, F])."""
+    """Sum of rewards of up to ``depth`` steps from each live ``start`` ([T, F]), the actions
+    uniformly random or ``rollout_policy``'s."""
     returns = torch.zeros(start.shape[0], dtype=torch.float64, device=start.device)
     rows = live.nonzero().squeeze(1)
     state = start[rows].view(-1, *state_shape)
     for _ in range(depth):
         if not rows.numel():
             break
-        action = torch.randint(simulator.num_actions, (rows.numel(),), generator=generator, device=start.device)
+        if rollout_policy is None:
+            action = torch.randint(simulator.num_actions, (rows.numel(),), generator=generator, device=start.device)
+        else:
+            action = rollout_policy(state, generator)
         state, reward, terminated = simulator.step(state, action, generator)
         returns[rows] += reward.to(torch.float64)
         if terminated.any():
@@ -197,12 +208,14 @@ def uct_search(
     generator: torch.Generator | None = None,
     terminal: torch.Tensor | None = None,
     trees: int = 1,
+    rollout_policy: RolloutPolicy | None = None,
 ) -> SearchResult:
     """Search every root of ``roots`` ([B, ...], the simulator's state layout) with UCT.
 
     ``terminal`` ([B] bool, optional) marks roots that are already terminal.
     ``trees`` > 1 searches each root in that many trees sharing its
     ``config.playouts`` (root parallelism); at most one tree per playout.
+    ``rollout_policy`` picks the rollout actions (default: uniformly random).
     """
     batch, state_shape = roots.shape[0], roots.shape[1:]
     if isinstance(trees, bool) or not isinstance(trees, int) or trees < 1:
@@ -221,7 +234,7 @@ def uct_search(
 
     for p in range(most):
         rows = (budget > p).nonzero().squeeze(1)
-        _playout(forest, simulator, rows, state_shape, config, generator)
+        _playout(forest, simulator, rows, state_shape, config, generator, rollout_policy)
 
     visits, value_sums = forest.root_stats()  # [B * trees, A]
     visits = visits.view(batch, trees, -1).sum(1)  # [B, A]

@@ -75,6 +75,15 @@ def true_teammates(team: TeamPolicy, size: int) -> TeammateSampler:
     return partial(_team_teammates, team, check_size(size))
 
 
+def _team_own_move(team: TeamPolicy, size: int, positions: torch.Tensor, generator) -> torch.Tensor:
+    return team(positions, size, generator)[:, 0]
+
+
+def team_rollout(team: TeamPolicy, size: int):
+    """A rollout policy: predator 0 plays the team's own rule (``(positions, generator) -> [B]``)."""
+    return partial(_team_own_move, team, check_size(size))
+
+
 def true_dynamics(size: int, prey_can_stay: bool = False) -> Dynamics:
     """The world's rules (``world.transition``)."""
     return partial(_true_dynamics, check_size(size), bool(prey_can_stay))

@@ -4,6 +4,8 @@ from pathlib import Path
 import pytest
 import torch
 
+from adhoc_torchrl.config import compose_config  # noqa: F401  (tests import it from here)
+
 # tests/reference.py, the pure-Python oracle, is imported as `reference`.
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -14,13 +16,3 @@ torch.set_num_threads(1)
 def generator():
     return torch.Generator().manual_seed(1234)
 
-
-CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
-
-
-def compose_config(*overrides: str):
-    """The training script's config with ``overrides``, composed in-process."""
-    from hydra import compose, initialize_config_dir
-
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
-        return compose(config_name="config", overrides=list(overrides))

@@ -175,3 +175,13 @@ def test_greedy_teammates_learned_on_5x5_after_a_few_dozen_episodes():
     metrics = learner.evaluate(held)
     assert metrics["teammate/accuracy"] > 0.8
     assert metrics["teammate/log_likelihood"] > -0.45
+
+
+def test_own_probs_are_the_teammate_network_in_predator_0s_place():
+    # Swap predators 0 and 1: predator 0's own view becomes teammate 1's.
+    model = TeammateModel(7)
+    positions = sample_start_positions(500, 7, torch.Generator().manual_seed(0))
+    swapped = positions[:, [0, 2, 1, 3, 4]]
+    assert torch.allclose(model.own_probs(positions), model.action_probs(swapped)[:, 0], atol=1e-6)
+    moves = model.sample_as_team(positions, torch.Generator().manual_seed(1))
+    assert moves.shape == (500,) and ((moves >= 0) & (moves < 4)).all()

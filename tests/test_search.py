@@ -151,3 +151,12 @@ def test_invalid_settings_are_refused(kwargs):
 def test_invalid_tree_count_is_refused():
     with pytest.raises(ValueError, match="trees"):
         uct_search(gamble(), _roots(1), SearchConfig(playouts=4), _gen(0), trees=0)
+
+
+def test_rollout_policy_replaces_random_rollouts():
+    # Race to cell 3: one playout per root action, then rollouts that always go forward,
+    # so each root value is that action's exact return: back -3, forward -2.
+    forward = lambda states, generator: torch.full((states.shape[0],), FORWARD)  # noqa: E731
+    result = uct_search(race(), torch.zeros(1, 1, dtype=torch.long), SearchConfig(playouts=2, depth=10),
+                        torch.Generator().manual_seed(0), rollout_policy=forward)
+    assert result.values.tolist() == [[-3.0, -2.0]] and result.action.tolist() == [FORWARD]
