@@ -87,6 +87,7 @@ def validate(cfg: DictConfig, known_agents, known_teams) -> None:
     _check_int(cfg, "eval.episodes", 1)
     _check_int(cfg, "eval.seed", 0)
     _check_int(cfg, "seed", 0)
+    _check_int(cfg, "threads", 1)
     if not 0 <= float(cfg.train.epsilon) <= 1:
         raise ConfigError(f"train.epsilon={cfg.train.epsilon} is invalid: must lie in [0, 1]")
     after = list(cfg.train.evaluate_after)

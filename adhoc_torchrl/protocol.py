@@ -107,6 +107,7 @@ class Experiment:
         self.run_dir = run_dir
         self.config = OmegaConf.to_container(cfg, resolve=True)
         self.progress = sys.stderr.isatty() if progress is None else progress
+        torch.set_num_threads(int(cfg.threads))
         torch.manual_seed(cfg.seed)
         self.env = make_env(cfg, 1)
         self.agent: AdHocAgent = make_agent(cfg, self.env)

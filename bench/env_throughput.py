@@ -74,7 +74,7 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[5, 10, 20])
     parser.add_argument("--batches", type=int, nargs="+", default=[1, 1024])
     args = parser.parse_args()
-    torch.set_num_threads(2)
+    torch.set_num_threads(1)  # small tensors: a second thread costs more in sync than it gives
 
     kinds = [None, "greedy", "aware"]
     header = f"{'N':>3} {'B':>5} | " + " | ".join(f"{(k or 'env'):>8} steps/s  x ref" for k in kinds)

@@ -8,6 +8,7 @@ defaults:
 
 seed: 0              # training streams (env, agent, models); evaluation starts do not depend on it
 device: cpu
+threads: 1           # torch CPU threads per run; small batched tensors gain little from more, and sweeps run jobs side by side
 
 world:
   size: ???          # set by the world group; any size >= 3 via world.size=N
