@@ -69,3 +69,27 @@ def test_multirun_sweeps_groups(tmp_path):
     jobs = sorted(p.name for p in (tmp_path / "sweep").iterdir() if p.is_dir())
     assert jobs == ["0_handcoded_greedy_5", "1_handcoded_aware_5"]
     assert all((tmp_path / "sweep" / job / "results.json").exists() for job in jobs)
+
+
+def test_parallel_launcher_sweep_and_its_report(tmp_path):
+    result = train("-m", "hydra/launcher=parallel", "agent=handcoded,random", "world=5", "eval.episodes=8",
+                   "train.evaluate_after=[1,5]", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    sweep = tmp_path / "sweep"
+    assert sorted(p.name for p in sweep.iterdir() if p.is_dir()) == ["0_handcoded_greedy_5", "1_random_greedy_5"]
+    from adhoc_torchrl.report import main as report
+
+    assert report([str(sweep), "--out", str(tmp_path / "report")]) == 0
+    rows = (tmp_path / "report" / "report.csv").read_text().strip().splitlines()
+    assert rows[0].startswith("agent,team,world,after_episodes,mean") and len(rows) == 1 + 2 * 2
+    table = (tmp_path / "report" / "report.md").read_text()
+    assert "| greedy | 5 | handcoded |" in table and "| greedy | 5 | random |" in table
+    chart = tmp_path / "report" / "chart_greedy_5.png"
+    assert chart.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_report_on_a_directory_without_results_is_one_line(tmp_path, capsys):
+    from adhoc_torchrl.report import main as report
+
+    assert report([str(tmp_path)]) == 2
+    assert capsys.readouterr().err.strip() == f"error: no results.json under {tmp_path}"
