@@ -91,7 +91,8 @@ def charts(rows: list[dict], out: Path) -> list[Path]:
             means = [r["mean"] for r in picked]
             errors = [[r["mean"] - r["low"] for r in picked], [r["high"] - r["mean"] for r in picked]]
             ax.bar(xs, means, width, yerr=errors, capsize=3, label=agent)
-        ax.set_xticks(range(len(checkpoints)), [f"{c} episodes" for c in checkpoints])
+        ax.set_xticks(range(len(checkpoints)), [str(c) for c in checkpoints])
+        ax.set_xlabel("training episodes")
         ax.set_ylabel("steps to capture")
         ax.set_title(f"{team} teammates, {world}x{world} world")
         ax.legend(fontsize="small")
