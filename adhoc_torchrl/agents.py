@@ -127,8 +127,9 @@ class LearningAgent(AdHocAgent):
 
     def learn(self, rollout: TensorDictBase) -> dict[str, float]:
         """Score the models on the new episode before learning from it (held out), then learn."""
-        held_out = self.learner.evaluate(rollout_transitions(rollout))
-        return {**{f"heldout/{k}": v for k, v in held_out.items()}, **self.learner.observe(rollout)}
+        episode = rollout_transitions(rollout)
+        held_out = self.learner.evaluate(episode)
+        return {**{f"heldout/{k}": v for k, v in held_out.items()}, **self.learner.learn(episode)}
 
     def state_dict(self) -> dict[str, Any]:
         return {**super().state_dict(), "learner": self.learner.state_dict()}

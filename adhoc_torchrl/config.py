@@ -32,16 +32,23 @@ def group_options(conf_dir: Path, group: str) -> list[str]:
     return sorted(names, key=lambda n: (not n.isdigit(), int(n) if n.isdigit() else 0, n))
 
 
+def _group_choice(arg: str) -> tuple[str, list[str]] | None:
+    """``world=5,10`` -> ("world", ["5", "10"]) (quotes dropped); None for other arguments."""
+    match = re.fullmatch(r"(agent|team|world)=(.*)", arg)
+    if not match:
+        return None
+    return match.group(1), [value.strip("'") for value in match.group(2).split(",")]
+
+
 def check_group_overrides(argv: list[str], conf_dir: Path) -> None:
     """Reject ``agent=``, ``team=`` or ``world=`` values (sweeps included) that name no config."""
     for arg in argv:
-        match = re.fullmatch(r"(agent|team|world)=(.*)", arg)
-        if not match:
+        choice = _group_choice(arg)
+        if choice is None:
             continue
-        group, values = match.groups()
+        group, values = choice
         options = group_options(conf_dir, group)
-        for value in values.split(","):
-            value = value.strip("'")
+        for value in values:
             if value not in options:
                 hint = f" (or world.size=N for any N >= {MIN_SIZE})" if group == "world" else ""
                 raise ConfigError(f"{group}={value} is not available: choose one of {', '.join(options)}{hint}")
@@ -52,10 +59,10 @@ def quote_group_values(argv: list[str]) -> list[str]:
     refuses as a config name, while ``world='20'`` selects ``conf/world/20.yaml``."""
     quoted = []
     for arg in argv:
-        match = re.fullmatch(r"(agent|team|world)=(.*)", arg)
-        if match and match.group(2):
-            group, values = match.groups()
-            arg = f"{group}=" + ",".join(f"'{v.strip(chr(39))}'" for v in values.split(","))
+        choice = _group_choice(arg)
+        if choice is not None and choice[1] != [""]:
+            group, values = choice
+            arg = f"{group}=" + ",".join(f"'{value}'" for value in values)
         quoted.append(arg)
     return quoted
 

@@ -78,7 +78,10 @@ class OnlineLearner:
 
     def observe(self, rollout: TensorDictBase) -> dict[str, float]:
         """Learn from one finished episode (an ``AdHocEnv`` rollout): -> mean losses and counts."""
-        episode = rollout_transitions(rollout)
+        return self.learn(rollout_transitions(rollout))
+
+    def learn(self, episode: TensorDictBase) -> dict[str, float]:
+        """Learn from one episode's transitions (``rollout_transitions`` layout)."""
         if episode.shape[0] == 0:
             raise ValueError("rollout holds no transitions: nothing to learn from")
         self.buffer.extend(episode)

@@ -17,7 +17,7 @@ import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, BinaryIO, Callable, Iterator
 
 import torch
 from omegaconf import DictConfig, OmegaConf
@@ -33,20 +33,23 @@ CHECKPOINT = "checkpoint.pt"
 RUN_FORMAT = "adhoc_torchrl.run"
 
 
-def write_json_atomic(path: Path, payload: dict) -> None:
-    """Write to a temporary file, then rename: a reader never sees half a file."""
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(payload, indent=2))
-    os.replace(tmp, path)
-
-
-def save_atomic(path: Path, payload: dict) -> None:
+def write_atomic(path: Path, write: Callable[[BinaryIO], None]) -> None:
+    """Write through a temporary file, flushed to disk, then rename: a reader (or a
+    resumed run) never sees half a file."""
     tmp = path.with_suffix(path.suffix + ".tmp")
     with open(tmp, "wb") as f:
-        torch.save(payload, f)
+        write(f)
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
+
+
+def write_json_atomic(path: Path, payload: dict) -> None:
+    write_atomic(path, lambda f: f.write(json.dumps(payload, indent=2).encode()))
+
+
+def save_atomic(path: Path, payload: dict) -> None:
+    write_atomic(path, lambda f: torch.save(payload, f))
 
 
 def flat_hparams(config: dict) -> dict[str, float | int | str | bool]:
