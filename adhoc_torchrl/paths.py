@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import torch
 
-from adhoc_torchrl.torus import neighbours, occupied
+from adhoc_torchrl.torus import NUM_MOVES, TorusTables, neighbours, torus_tables
 from adhoc_torchrl.world import NUM_PREDATORS, PREY
 
 
@@ -35,35 +35,61 @@ def certified_first_step(
     other neighbour's lower bound. ``found`` is False where no free neighbour
     exists or the destination is taken (no path).
     """
-    big = 4 * size
-    around = neighbours(positions[:, PREY + 1 :], size)  # [B, 4 pred, 4 nbr, 2]
-    free = ~occupied(around.flatten(1, 2), positions).view(around.shape[:3])  # [B, 4, 4]
-    forward = torch.remainder(destinations.unsqueeze(2) - around, size)  # [B, 4, 4, 2]
-    sign = torch.where(2 * forward <= size, 1, -1)
-    reach = torch.minimum(forward, size - forward)  # per-axis distance
-    lower = reach.sum(-1)  # m(n)
+    tables = torus_tables(size, positions.device)
+    ids, dest = tables.entity_ids(positions), tables.entity_ids(destinations)
+    return tuple(t.t() for t in _certify(ids, dest, tables))
 
-    # Obstacles in each neighbour's rectangle frame: u along x, v along y.
-    rel = positions[:, None, None] - around.unsqueeze(3)  # [B, 4, 4, 5, 2]
-    frame = torch.remainder(sign.unsqueeze(3) * rel, size)
-    u, v = frame[..., 0], frame[..., 1]
-    ax, ay = reach[..., 0:1], reach[..., 1:2]  # [B, 4, 4, 1]
-    x_then_y = ((v == 0) & (u <= ax)) | ((u == ax) & (v <= ay))
-    y_then_x = ((u == 0) & (v <= ay)) | ((v == ay) & (u <= ax))
-    certified = free & ~(x_then_y.any(-1) & y_then_x.any(-1))
-    straight = (reach == 0).any(-1) & (2 * reach != size).all(-1)
+
+def _certify(ids: torch.Tensor, dest: torch.Tensor, tables: TorusTables) -> tuple[torch.Tensor, ...]:
+    """``certified_first_step`` on entity-major flat ids: ids [5, B], dest [4, B] -> [4, B] each.
+
+    The arithmetic runs in int16 on [5 obstacles, 4 neighbours, 4 predators, B]
+    (B innermost, reductions over the outer dims), where it is several times
+    cheaper than in int64.
+    """
+    size = tables.size
+    big = 4 * size
+
+    # torch.where is ~30x slower than integer arithmetic on these shapes, so the
+    # wrap and the choice of direction use int16 sign masks (x >> 15 is -1 where x < 0).
+    def wrap(d: torch.Tensor) -> torch.Tensor:  # (-N, N) -> [0, N)
+        return d + ((d >> 15) & size)
+
+    around = tables.around(ids[PREY + 1 :])  # [4 nbr, 4 pred, B]
+    nx, ny = tables.x16(around), tables.y16(around)
+    forward_x = wrap(tables.x16(dest) - nx)  # [4, 4, B]
+    forward_y = wrap(tables.y16(dest) - ny)
+    reach_x = torch.minimum(forward_x, size - forward_x)  # per-axis distance
+    reach_y = torch.minimum(forward_y, size - forward_y)
+
+    # Obstacles in each neighbour's rectangle frame: u along x, v along y, [5 obst, 4, 4, B].
+    def frame(obstacle: torch.Tensor, start: torch.Tensor, forward: torch.Tensor) -> torch.Tensor:
+        rel = obstacle.view(-1, 1, 1, obstacle.shape[-1]) - start
+        ahead, behind = wrap(rel), wrap(-rel)
+        backward = (size - 2 * forward) >> 15  # -1 where the short way is negative
+        return ahead ^ ((ahead ^ behind) & backward)
+
+    u = frame(tables.x16(ids), nx, forward_x)
+    v = frame(tables.y16(ids), ny, forward_y)
+    x_then_y = ((v == 0) & (u <= reach_x)) | ((u == reach_x) & (v <= reach_y))
+    y_then_x = ((u == 0) & (v <= reach_y)) | ((v == reach_y) & (u <= reach_x))
+    free = ~((u == 0) & (v == 0)).amax(0)  # [4 nbr, 4 pred, B]
+    certified = free & ~(x_then_y.amax(0) & y_then_x.amax(0))
+    straight = ((reach_x == 0) | (reach_y == 0)) & (2 * reach_x != size) & (2 * reach_y != size)
     blocked = free & straight & ~certified
 
+    lower = reach_x + reach_y  # m(n)
     upper = torch.where(certified, lower, big)
     detour = 2 if size % 2 == 0 else 1
     lower = torch.where(free, torch.where(blocked, lower + detour, lower), big)
-    best = upper.min(-1, keepdim=True).values  # [B, 4, 1]
-    action = (upper == best).to(torch.uint8).argmax(-1)  # first in direction order
-    before = torch.arange(4, device=positions.device) < action.unsqueeze(-1)
-    unbeaten = (lower >= best).all(-1) & ~(before & (lower == best)).any(-1)
-    dest_free = ~occupied(destinations, positions)
-    no_path = ~free.any(-1) | ~dest_free
-    found = ~no_path & (best.squeeze(-1) < big)
+    best = upper.amin(0)  # [4 pred, B]
+    index = tables.directions.view(-1, 1, 1).to(torch.int16)
+    action = torch.where(upper == best, index, NUM_MOVES).amin(0).long()  # first in direction order
+    before = index < action
+    unbeaten = (lower >= best).amin(0) & ~(before & (lower == best)).amax(0)
+    dest_taken = (ids.unsqueeze(1) == dest.unsqueeze(0)).amax(0)
+    no_path = ~free.amax(0) | dest_taken
+    found = ~no_path & (best < big)
     settled = no_path | (found & unbeaten)
     return action, found, settled
 
@@ -71,14 +97,25 @@ def certified_first_step(
 def first_step_on_shortest_path(
     positions: torch.Tensor, destinations: torch.Tensor, size: int
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """The certificate everywhere, the search only in worlds it leaves unsettled."""
-    action, found, settled = certified_first_step(positions, destinations, size)
-    arrived = (positions[:, PREY + 1 :] == destinations).all(-1)
-    open_worlds = (~settled & ~arrived).any(-1).nonzero().squeeze(-1)  # [K]
+    """First steps of shortest paths: positions [B, 5, 2], destinations [B, 4, 2] ->
+    (action [B, 4], found [B, 4]); the certificate everywhere, the search only in
+    the worlds it leaves unsettled."""
+    tables = torus_tables(size, positions.device)
+    action, found = first_step_ids(tables.entity_ids(positions), tables.entity_ids(destinations), tables)
+    return action.t(), found.t()
+
+
+def first_step_ids(ids: torch.Tensor, dest: torch.Tensor, tables: TorusTables) -> tuple[torch.Tensor, torch.Tensor]:
+    """``first_step_on_shortest_path`` on entity-major flat ids [5, B], [4, B] -> [4, B] each."""
+    action, found, settled = _certify(ids, dest, tables)
+    arrived = ids[PREY + 1 :] == dest
+    open_worlds = (~settled & ~arrived).amax(0).nonzero().squeeze(-1)  # [K]
     if open_worlds.numel():
-        searched, reached = breadth_first_step(positions[open_worlds], destinations[open_worlds], size)
-        action[open_worlds] = searched
-        found[open_worlds] = reached
+        positions = tables.cells(ids.t().index_select(0, open_worlds))
+        destinations = tables.cells(dest.t().index_select(0, open_worlds))
+        searched, reached = breadth_first_step(positions, destinations, tables.size)
+        action[:, open_worlds] = searched.t()
+        found[:, open_worlds] = reached.t()
     return action, found
 
 

@@ -5,6 +5,7 @@ and shared by every part of the library (env, teams, features, planner).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import lru_cache
 
 import torch
@@ -52,14 +53,89 @@ def neighbours(cells: torch.Tensor, size: int) -> torch.Tensor:
     return torch.remainder(cells.unsqueeze(-2) + deltas(cells.device)[:NUM_MOVES], size)
 
 
-def cell_ids(cells: torch.Tensor, size: int) -> torch.Tensor:
-    """Flat cell ids ``x * N + y``: [..., 2] -> [...]. One compare tests a cell."""
-    return cells[..., 0] * size + cells[..., 1]
-
-
 def occupied(cells: torch.Tensor, positions: torch.Tensor) -> torch.Tensor:
     """Whether each cell holds an entity.
 
     cells [B, K, 2], positions [B, E, 2] -> [B, K] bool.
     """
     return (cells.unsqueeze(-2) == positions.unsqueeze(-3)).all(-1).any(-1)
+
+
+@dataclass(frozen=True)
+class TorusTables:
+    """Lookup tables of one N x N torus on one device, over flat cell ids ``x * N + y``.
+
+    A batched step is a few dozen tiny tensor ops, so each op saved counts more than
+    the arithmetic inside it: one ``index_select`` into a table replaces the
+    add-then-wrap of a move or the four ops of a toroidal distance.
+    """
+
+    size: int
+    weights: torch.Tensor  # [2] (N, 1): cell id = (x, y) . weights
+    coords: torch.Tensor  # [N*N, 2] the (x, y) of each cell id
+    moves: torch.Tensor  # [N*N * 5] the cell reached from cell c by action a, at c * 5 + a
+    distance: torch.Tensor  # [N*N * N*N] int16 toroidal Manhattan distance of (a, b) at a * N*N + b (2 N^4 bytes)
+    directions: torch.Tensor  # [4] the four moves 0..3
+    coords16: torch.Tensor  # [2, N*N] int16 x and y of each cell id
+
+    def ids(self, cells: torch.Tensor) -> torch.Tensor:
+        """[..., 2] (x, y) -> [...] flat ids."""
+        return (cells * self.weights).sum(-1)
+
+    def entity_ids(self, positions: torch.Tensor) -> torch.Tensor:
+        """[B, E, 2] positions -> [E, B] contiguous flat ids, entity-major.
+
+        Entity-major rows keep the batched per-entity ops on contiguous [B] rows,
+        several times cheaper than strided [B, E] columns.
+        """
+        return self.ids(positions).t().contiguous()
+
+    def cells(self, ids: torch.Tensor) -> torch.Tensor:
+        """[...] flat ids -> [..., 2] (x, y)."""
+        return self.coords.index_select(0, ids.reshape(-1)).view(*ids.shape, 2)
+
+    def x16(self, ids: torch.Tensor) -> torch.Tensor:
+        """The int16 x coordinate of each flat id, same shape."""
+        return self.coords16[0].index_select(0, ids.reshape(-1)).view(ids.shape)
+
+    def y16(self, ids: torch.Tensor) -> torch.Tensor:
+        """The int16 y coordinate of each flat id, same shape."""
+        return self.coords16[1].index_select(0, ids.reshape(-1)).view(ids.shape)
+
+    def step(self, ids: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """The cell each of ``ids`` reaches by ``actions`` (broadcast), same shape."""
+        flat = ids * (NUM_MOVES + 1) + actions
+        return self.moves.index_select(0, flat.reshape(-1)).view(flat.shape)
+
+    def around(self, ids: torch.Tensor) -> torch.Tensor:
+        """The four neighbours in action order, direction-major: [...] -> [4, ...]."""
+        return self.step(ids.unsqueeze(0), self.directions.view(-1, *([1] * ids.dim())))
+
+    def dist(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+        """Toroidal Manhattan distance of flat ids ``a`` and ``b`` (broadcast)."""
+        flat = a * (self.size * self.size) + b
+        return self.distance.index_select(0, flat.reshape(-1)).view(flat.shape)
+
+
+@lru_cache(maxsize=None)
+def _tables_on(size: int, device: torch.device) -> TorusTables:
+    n = size
+    ids = torch.arange(n * n)
+    coords = torch.stack((ids // n, ids % n), dim=-1)  # [N*N, 2]
+    reached = torch.remainder(coords.unsqueeze(1) + DELTAS, n)  # [N*N, 5, 2]
+    moves = reached[..., 0] * n + reached[..., 1]
+    distance = manhattan(coords.unsqueeze(1), coords.unsqueeze(0), n)  # [N*N, N*N]
+    return TorusTables(
+        size=n,
+        weights=torch.tensor([n, 1], device=device),
+        coords=coords.to(device),
+        moves=moves.reshape(-1).to(device),
+        distance=distance.reshape(-1).to(device, torch.int16),
+        directions=torch.arange(NUM_MOVES, device=device),
+        coords16=coords.t().contiguous().to(device, torch.int16),
+    )
+
+
+def torus_tables(size: int, device: torch.device | str | None = None) -> TorusTables:
+    """The lookup tables of the ``size`` torus on ``device``, built once per pair."""
+    return _tables_on(int(size), torch.device(device if device is not None else "cpu"))

@@ -7,12 +7,15 @@ state features in their order.
 """
 from __future__ import annotations
 
+from functools import lru_cache
+from itertools import permutations
+
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from adhoc_torchrl.torus import NUM_MOVES, deltas, neighbours, occupied
+from adhoc_torchrl.torus import NUM_MOVES, TorusTables, torus_tables
 
 PREY = 0
 NUM_PREDATORS = 4
@@ -37,8 +40,15 @@ def sample_start_positions(
 
 def captured(positions: torch.Tensor, size: int) -> torch.Tensor:
     """Capture: all four cells around the prey hold predators. [B, 5, 2] -> [B]."""
-    around_prey = neighbours(positions[:, PREY], size)  # [B, 4, 2]
-    return occupied(around_prey, positions[:, PREY + 1 :]).all(-1)
+    tables = torus_tables(size, positions.device)
+    return captured_ids(tables.entity_ids(positions), tables)
+
+
+def captured_ids(ids: torch.Tensor, tables: TorusTables) -> torch.Tensor:
+    """``captured`` on entity-major flat cell ids [5, B] -> [B]."""
+    around_prey = tables.around(ids[PREY])  # [4, B]
+    hit = around_prey.unsqueeze(1) == ids[PREY + 1 :].unsqueeze(0)  # [4 cells, 4 predators, B]
+    return hit.amax(1).amin(0)
 
 
 def apply_moves(
@@ -48,18 +58,35 @@ def apply_moves(
 
     positions [B, 5, 2], moves [B, 5] (action indices, 4 = stay), order [B, 5]
     (a permutation of the entities per world). An entity moves to its target cell
-    if no entity stands there at that moment, else it stays. The loop runs over
-    the five turns of a step, never over worlds; cells are flat ids x * N + y.
+    if no entity stands there at that moment, else it stays.
     """
-    targets = torch.remainder(positions + deltas(positions.device)[moves], size)
-    target_ids = targets[..., 0] * size + targets[..., 1]  # [B, 5]
-    cell_ids = positions[..., 0] * size + positions[..., 1]  # [B, 5]
+    tables = torus_tables(size, positions.device)
+    next_ids = apply_moves_ids(tables.entity_ids(positions), moves.t(), order.t(), tables)
+    return tables.cells(next_ids.t())
+
+
+def apply_moves_ids(ids: torch.Tensor, moves: torch.Tensor, order: torch.Tensor, tables: TorusTables) -> torch.Tensor:
+    """``apply_moves`` on entity-major tensors: ids, moves, order [5, B] -> ids [5, B].
+
+    Entity-major rows keep every per-turn op on contiguous [B] rows (several
+    times cheaper than [B, 5] columns). The entities are put in turn order once,
+    so turn ``t`` is row ``t``; the loop runs over the five turns of a step,
+    never over worlds. An entity's own cell blocks only its "stay", which keeps
+    it where it is either way.
+    """
+    cells = ids.gather(0, order)  # [5 turns, B]
+    targets = tables.step(ids, moves).gather(0, order)
     for turn in range(NUM_ENTITIES):
-        entity = order[:, turn : turn + 1]  # [B, 1]
-        target = target_ids.gather(1, entity)
-        free = (cell_ids != target).all(1, keepdim=True)
-        cell_ids = cell_ids.scatter(1, entity, torch.where(free, target, cell_ids.gather(1, entity)))
-    return torch.stack((cell_ids // size, cell_ids % size), dim=-1)
+        target = targets[turn]
+        blocked = (cells == target).amax(0)
+        cells[turn] = torch.where(blocked, cells[turn], target)
+    return torch.empty_like(cells).scatter_(0, order, cells)  # back to entity order
+
+
+@lru_cache(maxsize=None)
+def _orders(device: torch.device) -> torch.Tensor:
+    """All 120 turn orders of the five entities: [120, 5]."""
+    return torch.tensor(list(permutations(range(NUM_ENTITIES))), device=device)
 
 
 def transition(
@@ -72,15 +99,18 @@ def transition(
     """One step of the true dynamics: sample the prey's move and the turn order.
 
     positions [B, 5, 2], predator_actions [B, 4] -> (next positions [B, 5, 2],
-    captured [B]).
+    captured [B]). One uniform draw per world picks both the prey's move and
+    one of the 120 turn orders.
     """
+    tables = torus_tables(size, positions.device)
     batch, device = positions.shape[0], positions.device
     prey_moves = NUM_MOVES + int(prey_can_stay)
-    prey_action = torch.randint(prey_moves, (batch, 1), generator=generator, device=device)
-    order = torch.rand(batch, NUM_ENTITIES, generator=generator, device=device).argsort(-1)
-    moves = torch.cat((prey_action, predator_actions.long()), dim=-1)
-    next_positions = apply_moves(positions, moves, order, size)
-    return next_positions, captured(next_positions, size)
+    orders = _orders(device)
+    draw = torch.randint(prey_moves * orders.shape[0], (batch,), generator=generator, device=device)
+    moves = torch.cat(((draw % prey_moves).unsqueeze(0), predator_actions.t().long()))  # [5, B]
+    order = orders.index_select(0, draw // prey_moves).t()  # [5, B]
+    next_ids = apply_moves_ids(tables.entity_ids(positions), moves, order, tables)
+    return tables.cells(next_ids.t()), captured_ids(next_ids, tables)
 
 
 class PursuitEnv(EnvBase):
