@@ -32,7 +32,7 @@ from adhoc_torchrl.features import (
     state_features,
     teammate_features,
 )
-from adhoc_torchrl.torus import NUM_MOVES, deltas
+from adhoc_torchrl.torus import NUM_MOVES, deltas, torus_tables
 from adhoc_torchrl.world import NUM_ENTITIES, NUM_PREDATORS, check_size
 
 
@@ -45,36 +45,47 @@ def mlp(inputs: int, outputs: int, hidden: int) -> nn.Sequential:
     )
 
 
-def sample_categorical(probs: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-    """One draw per row of ``probs[..., K]`` by inverting the CDF: -> [...] long.
+def softmax(logits: torch.Tensor) -> torch.Tensor:
+    """Softmax over the last dim; written out because ``Tensor.softmax`` over a last
+    dim of 4 or 5 is ~3x slower on CPU, and the planner calls this every simulated step."""
+    weights = (logits - logits.amax(-1, keepdim=True)).exp()
+    return weights / weights.sum(-1, keepdim=True)
+
+
+def sample_categorical(
+    probs: torch.Tensor, generator: torch.Generator | None = None, draws: int | None = None
+) -> torch.Tensor:
+    """One draw per row of ``probs[..., K]`` by inverting the CDF: -> [...] long,
+    or ``draws`` independent ones: -> [draws, ...].
 
     Cheaper than ``torch.multinomial`` for many small distributions.
     """
-    u = torch.rand((*probs.shape[:-1], 1), generator=generator, device=probs.device, dtype=probs.dtype)
+    leading = () if draws is None else (draws,)
+    u = torch.rand((*leading, *probs.shape[:-1], 1), generator=generator, device=probs.device, dtype=probs.dtype)
     return (probs.cumsum(-1) < u).sum(-1).clamp_max(probs.shape[-1] - 1)
 
 
-def clashes(positions: torch.Tensor) -> torch.Tensor:
-    """Which entities share their cell with another: [..., 5, 2] -> [..., 5] bool."""
-    same = (positions.unsqueeze(-2) == positions.unsqueeze(-3)).all(-1)  # [..., 5, 5]
+def clashes(cells: torch.Tensor) -> torch.Tensor:
+    """Which entities share their cell with another: flat cell ids [..., 5] -> [..., 5] bool."""
+    same = cells.unsqueeze(-1) == cells.unsqueeze(-2)  # [..., 5, 5]
     return same.sum(-1) > 1
 
 
-def resolve_conflicts(positions: torch.Tensor, proposed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+def resolve_conflicts(cells: torch.Tensor, proposed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Send entities that would share a cell back to their current cell.
 
-    positions, proposed [..., 5, 2] -> (valid next positions [..., 5, 2],
+    cells, proposed: flat cell ids [..., 5] -> (valid next cells [..., 5],
     repaired [...] bool: whether anything had to be sent back). Sending one
     back can clash with an entity that moved into its cell, so it repeats;
     each round sends back at least one mover, and the current (valid) state
     is the fixed point, so five rounds suffice.
     """
-    repaired = torch.zeros(proposed.shape[:-2], dtype=torch.bool, device=proposed.device)
+    repaired = torch.zeros(proposed.shape[:-1], dtype=torch.bool, device=proposed.device)
     for _ in range(NUM_ENTITIES):
         clash = clashes(proposed)  # [..., 5]
         if not bool(clash.any()):
             break
-        proposed = torch.where(clash.unsqueeze(-1), positions, proposed)
+        proposed = torch.where(clash, cells, proposed)
         repaired |= clash.any(-1)
     return proposed, repaired
 
@@ -117,7 +128,7 @@ class TeammateModel(TensorDictModuleBase):
     def action_probs(self, positions: torch.Tensor) -> torch.Tensor:
         """[B, 5, 2] -> [B, 3, 4]: probabilities of teammates 1..3's actions."""
         _check_state(positions)
-        return self.logits(positions).softmax(-1)
+        return softmax(self.logits(positions))
 
     @torch.no_grad()
     def sample_actions(self, positions: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
@@ -129,7 +140,7 @@ class TeammateModel(TensorDictModuleBase):
         """[B, 5, 2] -> [B, 4]: how the (homogeneous) teammates would act in predator 0's
         place: the same network on predator 0's own view."""
         _check_state(positions)
-        return self.net(predator_features(positions, self.size)[..., 0, :]).softmax(-1)
+        return softmax(self.net(predator_features(positions, self.size)[..., 0, :]))
 
     @torch.no_grad()
     def sample_as_team(self, positions: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
@@ -192,9 +203,13 @@ class _PursuitWorldModel(TensorDictModuleBase):
         output = self.raw_output(tensordict.get("positions"), tensordict.get("joint_action"))
         return tensordict.set(self.out_keys[0], output)
 
-    def _moved(self, positions: torch.Tensor, moves: torch.Tensor) -> torch.Tensor:
-        """Cells after each entity makes its move (index into torus.DELTAS): [..., 5] -> [..., 5, 2]."""
-        return torch.remainder(positions + deltas(positions.device)[moves], self.size)
+    def _repaired_next(self, positions: torch.Tensor, moves: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Each entity makes its move (index into torus.DELTAS, [..., 5]), clashes sent back:
+        -> (next positions [..., 5, 2], repaired [...])."""
+        tables = torus_tables(self.size, positions.device)
+        cells = tables.ids(positions)
+        next_cells, repaired = resolve_conflicts(cells, tables.step(cells, moves))
+        return tables.cells(next_cells), repaired
 
     def _sample_proposal(
         self, positions: torch.Tensor, joint_action: torch.Tensor, generator: torch.Generator | None
@@ -245,8 +260,9 @@ class WorldModel(_PursuitWorldModel):
         """-> (next positions [..., 5, 2] long, repaired [...] bool)."""
         step = self.raw_output(positions, joint_action).round().long()
         legal = step.abs().sum(-1, keepdim=True) <= 1  # [..., 5, 1]
-        proposed = torch.remainder(positions + torch.where(legal, step, 0), self.size)
-        next_positions, clashed = resolve_conflicts(positions, proposed)
+        step = torch.where(legal, step, 0)
+        moves = (step.unsqueeze(-2) == deltas(positions.device)).all(-1).to(torch.uint8).argmax(-1)  # [..., 5]
+        next_positions, clashed = self._repaired_next(positions, moves)
         return next_positions, clashed | ~legal.squeeze(-1).all(-1)
 
     def _sample_proposal(self, positions, joint_action, generator):
@@ -281,25 +297,29 @@ class CategoricalWorldModel(_PursuitWorldModel):
     @torch.no_grad()
     def displacement_probs(self, positions: torch.Tensor, joint_action: torch.Tensor) -> torch.Tensor:
         """[..., 5, 2], [..., 4] -> [..., 5, 5]: each entity's move distribution."""
-        return self.raw_output(positions, joint_action).softmax(-1)
+        return softmax(self.raw_output(positions, joint_action))
 
     @torch.no_grad()
     def most_likely_next(
         self, positions: torch.Tensor, joint_action: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Each entity's most likely move: -> (next positions [..., 5, 2], repaired [...])."""
-        moves = self.raw_output(positions, joint_action).argmax(-1)
-        return resolve_conflicts(positions, self._moved(positions, moves))
+        return self._repaired_next(positions, self.raw_output(positions, joint_action).argmax(-1))
 
     def _sample_proposal(self, positions, joint_action, generator):
         probs = self.displacement_probs(positions, joint_action)  # [B, 5, 5]
-        proposed = self._moved(positions, sample_categorical(probs, generator))
-        for _ in range(self.max_redraws):
-            bad = clashes(proposed).any(-1).nonzero().squeeze(-1)  # worlds to redraw
-            if bad.numel() == 0:
-                break
-            proposed[bad] = self._moved(positions[bad], sample_categorical(probs[bad], generator))
-        return resolve_conflicts(positions, proposed)
+        tables = torus_tables(self.size, positions.device)
+        cells = tables.ids(positions)  # [B, 5]
+        # All 1 + max_redraws draws at once, the first valid one kept: the same law as
+        # redrawing one at a time, without a loop of small ops and syncs.
+        draws = 1 + self.max_redraws
+        proposals = tables.step(cells, sample_categorical(probs, generator, draws))  # [D, B, 5]
+        valid = ~clashes(proposals).any(-1)  # [D, B]
+        valid[-1] = True  # none valid: the last draw, repaired below
+        first = valid.to(torch.uint8).argmax(0, keepdim=True)  # [1, B]
+        proposed = proposals.gather(0, first.unsqueeze(-1).expand(1, *cells.shape)).squeeze(0)
+        next_cells, repaired = resolve_conflicts(cells, proposed)
+        return tables.cells(next_cells), repaired
 
 
 WORLD_MODELS: dict[str, type[_PursuitWorldModel]] = {"mse": WorldModel, "categorical": CategoricalWorldModel}

@@ -10,7 +10,7 @@ from adhoc_torchrl.models import (
     make_world_model,
     resolve_conflicts,
 )
-from adhoc_torchrl.torus import deltas, manhattan, occupied
+from adhoc_torchrl.torus import deltas, manhattan, occupied, torus_tables
 from adhoc_torchrl.world import sample_start_positions
 
 torch.set_num_threads(1)
@@ -74,7 +74,7 @@ def test_world_contract_gives_valid_states(kind):
     assert next_positions.shape == (2000, 5, 2) and next_positions.dtype == torch.long
     assert captured.shape == (2000,) and captured.dtype == torch.bool
     assert ((next_positions >= 0) & (next_positions < 5)).all()
-    assert not clashes(next_positions).any()
+    assert not clashes(torus_tables(5).ids(next_positions)).any()
     step = (next_positions - positions).remainder(5)
     assert ((step == 0) | (step == 1) | (step == 4)).all() and ((step != 0).sum(-1) <= 1).all()
     again, _ = model.sample_next(positions, joint, torch.Generator().manual_seed(0))
@@ -93,11 +93,13 @@ def test_bad_shapes_are_named():
 
 
 def test_conflicts_are_sent_back_until_none_remain():
-    positions = torch.tensor([[[0, 0], [1, 0], [2, 0], [4, 4], [3, 3]]])
+    ids = torus_tables(5).ids
+    positions = ids(torch.tensor([[[0, 0], [1, 0], [2, 0], [4, 4], [3, 3]]]))
     # entity 1 moves onto 2's cell, 2 onto 0's: 0 stays, so 2 goes back, then 1 must too
-    proposed = torch.tensor([[[0, 0], [2, 0], [0, 0], [4, 3], [3, 3]]])
+    proposed = ids(torch.tensor([[[0, 0], [2, 0], [0, 0], [4, 3], [3, 3]]]))
     fixed, repaired = resolve_conflicts(positions, proposed)
-    assert fixed.tolist() == [[[0, 0], [1, 0], [2, 0], [4, 3], [3, 3]]] and repaired.tolist() == [True]
+    expected = ids(torch.tensor([[[0, 0], [1, 0], [2, 0], [4, 3], [3, 3]]]))
+    assert torch.equal(fixed, expected) and repaired.tolist() == [True]
     untouched, repaired = resolve_conflicts(positions, positions)
     assert torch.equal(untouched, positions) and repaired.tolist() == [False]
 
