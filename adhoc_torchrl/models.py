@@ -310,14 +310,16 @@ class CategoricalWorldModel(_PursuitWorldModel):
         probs = self.displacement_probs(positions, joint_action)  # [B, 5, 5]
         tables = torus_tables(self.size, positions.device)
         cells = tables.ids(positions)  # [B, 5]
-        # All 1 + max_redraws draws at once, the first valid one kept: the same law as
-        # redrawing one at a time, without a loop of small ops and syncs.
-        draws = 1 + self.max_redraws
-        proposals = tables.step(cells, sample_categorical(probs, generator, draws))  # [D, B, 5]
-        valid = ~clashes(proposals).any(-1)  # [D, B]
-        valid[-1] = True  # none valid: the last draw, repaired below
-        first = valid.to(torch.uint8).argmax(0, keepdim=True)  # [1, B]
-        proposed = proposals.gather(0, first.unsqueeze(-1).expand(1, *cells.shape)).squeeze(0)
+        proposed = tables.step(cells, sample_categorical(probs, generator))
+        bad = clashes(proposed).any(-1).nonzero().squeeze(-1)  # [K] worlds to redraw
+        if bad.numel() and self.max_redraws:
+            # All redraws of the clashing worlds at once, the first valid one kept: the
+            # law of redrawing one at a time, without a loop of small ops and syncs.
+            redraws = tables.step(cells[bad], sample_categorical(probs[bad], generator, self.max_redraws))  # [R, K, 5]
+            valid = ~clashes(redraws).any(-1)  # [R, K]
+            valid[-1] = True  # none valid: the last draw, repaired below
+            first = valid.to(torch.uint8).argmax(0, keepdim=True)  # [1, K]
+            proposed[bad] = redraws.gather(0, first.unsqueeze(-1).expand(1, *redraws.shape[1:])).squeeze(0)
         next_cells, repaired = resolve_conflicts(cells, proposed)
         return tables.cells(next_cells), repaired
 

@@ -11,9 +11,10 @@ steps, seeded), on 100 states from all-greedy play:
 - ``b100/1``: 100 states in one search, one tree each, amortised per decision;
 - ``b100``: 100 states as ``MCTSPolicy`` searches them (``parallel_batch // 100``
   trees each), amortised;
-- ``floor``: the simulated steps of the ``b100`` search, timed as bare
-  simulator calls at the simulator's most efficient batch size (for the learned
-  simulator: the models' sampling passes alone);
+- ``floor``: the simulated steps of the ``b100`` search, timed at the most
+  efficient batch size as the learned models' forward passes alone (teammate,
+  world and capture networks with their input features, no sampling) for the
+  learned simulator, as bare simulator calls for the true one;
 - ``agree``: how often a configuration picks the same root action as an
   independent one-tree search, next to how often two one-tree searches with
   different seeds agree (the noise level): decision quality of root parallelism.
@@ -69,15 +70,23 @@ def seconds(fn, repeat: int = 1) -> float:
     return (time.perf_counter() - start) / repeat
 
 
-def per_state_floor(simulator, size: int, batches=(256, 1024, 4096, 16384)) -> float:
-    """Seconds per simulated state at the most efficient batch size."""
+def per_state_floor(simulator, size: int, models=None, batches=(256, 1024, 4096, 16384)) -> float:
+    """Seconds per simulated state at the most efficient batch size: the forward
+    passes of ``models`` (world, teammate) where given, else the simulator's step."""
     g = torch.Generator().manual_seed(0)
     best = float("inf")
     for batch in batches:
         states = greedy_play_states(batch, size, 1)
-        actions = torch.randint(simulator.num_actions, (batch,), generator=g)
-        simulator.step(states, actions, g)  # warm-up
-        best = min(best, seconds(lambda: simulator.step(states, actions, g), repeat=3) / batch)
+        joint = torch.randint(simulator.num_actions, (batch, 4), generator=g)
+        if models is None:
+            step = lambda: simulator.step(states, joint[:, 0], g)  # noqa: E731
+        else:
+            world, teammates = models
+            step = lambda: (teammates.logits(states), world.raw_output(states, joint),  # noqa: E731
+                            world.capture_head.logits(states))
+        with torch.no_grad():
+            step()  # warm-up
+            best = min(best, seconds(step, repeat=3) / batch)
     return best
 
 
@@ -86,10 +95,11 @@ def learned(size: int):
     capture head and outcome spread look like a trained agent's, not noise."""
     learner = OnlineLearner(size, LearnerConfig(world_model="categorical"), seed=0)
     learner.observe(random_play("greedy", size, episodes=20, seed=0, max_steps=100))
-    return learned_simulator(learner.world_model, learner.teammate_model)
+    models = (learner.world_model, learner.teammate_model)
+    return learned_simulator(*models), models
 
 
-def bench(name: str, simulator, size: int, states: torch.Tensor, config: SearchConfig, args) -> dict:
+def bench(name: str, simulator, models, size: int, states: torch.Tensor, config: SearchConfig, args) -> dict:
     batch = states.shape[0]
     policy = MCTSPolicy(simulator, playouts=config.playouts, depth=config.depth, c=config.c, width=config.width)
     trees_b100, trees_b1 = policy.trees_for(batch), policy.trees_for(1)
@@ -112,7 +122,7 @@ def bench(name: str, simulator, size: int, states: torch.Tensor, config: SearchC
     row["b100"] = 1e3 * seconds(
         lambda: policy_run.setdefault("r", uct_search(counted, states, config, g(2), trees=trees_b100))
     ) / batch
-    row["floor"] = 1e3 * counted.steps * per_state_floor(simulator, size) / batch
+    row["floor"] = 1e3 * counted.steps * per_state_floor(simulator, size, models) / batch
 
     reference = uct_search(simulator, states, config, g(4)).action
     b1_config = uct_search(simulator, states, config, g(5), trees=trees_b1).action
@@ -129,9 +139,11 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+")
     parser.add_argument("--playouts", type=int)
     parser.add_argument("--depth", type=int, default=10)
-    parser.add_argument("--oracle-states", type=int, default=1)
+    parser.add_argument("--oracle-states", type=int, default=3)
     parser.add_argument("--b1-states", type=int, default=5)
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (training runs use 1)")
     args = parser.parse_args()
+    torch.set_num_threads(args.threads)
     sizes = args.sizes or ([5, 10] if args.quick else [5, 10, 20])
     config = SearchConfig(playouts=args.playouts or (100 if args.quick else 1000), depth=args.depth)
     print(f"{config}, torch threads {torch.get_num_threads()}; times in ms per decision", flush=True)
@@ -139,8 +151,8 @@ def main() -> None:
     header = None
     for size in sizes:
         states = greedy_play_states(100, size, seed=size)
-        for name, simulator in (("true", plastic_simulator(greedy, size)), ("learned", learned(size))):
-            row = bench(name, simulator, size, states, config, args)
+        for name, simulator, models in (("true", plastic_simulator(greedy, size), None), ("learned", *learned(size))):
+            row = bench(name, simulator, models, size, states, config, args)
             if header is None:
                 header = list(row) + ["oracle/b100", "b100/floor"]
                 print(" | ".join(header), flush=True)
