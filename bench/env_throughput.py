@@ -2,10 +2,13 @@
 
     python bench/env_throughput.py [--seconds 1.0] [--sizes 5 10 20]
 
-"env" steps the TorchRL env (``env.step`` with random joint actions); "team"
-is the all-hand-coded team: the team policy for all four predators plus the env
-step. Rates are world-steps per second; ratios divide by the reference's rate
-for the same size and team, measured in this run.
+"env" steps the TorchRL env (``env.step`` and ``step_mdp`` with random joint
+actions); "rules" is ``world.transition`` alone, the batched rules without
+TorchRL's step bookkeeping (what the planner's true simulator calls); "greedy"
+and "aware" are the all-hand-coded team: the team policy for all four
+predators plus the env step. Rates are world-steps per second; ratios divide by
+the reference's rate for the same size and team, measured in this run (the
+reference's plain step for "env" and "rules").
 """
 from __future__ import annotations
 
@@ -21,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import reference as ref  # noqa: E402
 
 from adhoc_torchrl.teams import TEAMS  # noqa: E402
-from adhoc_torchrl.world import PursuitEnv  # noqa: E402
+from adhoc_torchrl.world import PursuitEnv, transition  # noqa: E402
 
 
 def rate(step, seconds: float, per_call: int) -> float:
@@ -47,9 +50,9 @@ def reference_rate(size: int, team: str | None, seconds: float) -> float:
     return rate(step, seconds, 1)
 
 
-def batched_rate(size: int, batch: int, team: str | None, seconds: float) -> float:
+def batched_rate(size: int, batch: int, kind: str, seconds: float) -> float:
     env = PursuitEnv(size, batch, max_steps=10**9, seed=0)
-    policy = TEAMS[team] if team else None
+    policy = TEAMS.get(kind)
     state = [env.reset()]
     actions = torch.Generator().manual_seed(0)
 
@@ -59,6 +62,9 @@ def batched_rate(size: int, batch: int, team: str | None, seconds: float) -> flo
             joint = policy(td["positions"], size, env.rng)
         else:
             joint = torch.randint(4, (batch, 4), generator=actions)
+        if kind == "rules":  # like the env, captured worlds step on (no reset)
+            td.set("positions", transition(td["positions"], joint, size, env.rng)[0])
+            return
         out = env.step(td.set(("agents", "action"), joint))
         state[0] = env.step_mdp(out)
 
@@ -76,18 +82,19 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)  # small tensors: a second thread costs more in sync than it gives
 
-    kinds = [None, "greedy", "aware"]
-    header = f"{'N':>3} {'B':>5} | " + " | ".join(f"{(k or 'env'):>8} steps/s  x ref" for k in kinds)
+    kinds = ["env", "rules", "greedy", "aware"]
+    header = f"{'N':>3} {'B':>5} | " + " | ".join(f"{k:>6} steps/s  x ref" for k in kinds)
     print(header)
     print("-" * len(header))
     for size in args.sizes:
-        base = {k: reference_rate(size, k, args.seconds) for k in kinds}
-        print(f"{size:>3} {'ref':>5} | " + " | ".join(f"{base[k]:>16,.0f}  {1.0:>5.1f}" for k in kinds))
+        base = {k: reference_rate(size, TEAMS.get(k) and k, args.seconds) for k in ("env", "greedy", "aware")}
+        base["rules"] = base["env"]
+        print(f"{size:>3} {'ref':>5} | " + " | ".join(f"{base[k]:>14,.0f}  {1.0:>5.1f}" for k in kinds))
         for batch in args.batches:
             cells = []
             for k in kinds:
                 r = batched_rate(size, batch, k, args.seconds)
-                cells.append(f"{r:>16,.0f}  {r / base[k]:>5.1f}")
+                cells.append(f"{r:>14,.0f}  {r / base[k]:>5.1f}")
             print(f"{size:>3} {batch:>5} | " + " | ".join(cells))
 
 
