@@ -64,7 +64,8 @@ def _greedy_choices(size: int, device: torch.device) -> tuple[torch.Tensor, torc
     """The greedy rule's first and second move from cell ``a`` toward cell ``b``, at
     ``a * N*N + b``: the axis with the larger gap first (ties: y), an axis only when
     it is off by a non-zero, non-half-way amount; STAY marks no option (the mover's
-    own cell is always taken, so a STAY option is never chosen)."""
+    own cell is always taken, so a STAY option is never chosen). Two int8 tables of
+    N^4 entries (0.3 MB at N = 20)."""
     tables = torus_tables(size)
     src = tables.coords.unsqueeze(1)  # [N*N, 1, 2]
     forward = torch.remainder(tables.coords.unsqueeze(0) - src, size)  # [N*N src, N*N dst, 2]
@@ -74,7 +75,7 @@ def _greedy_choices(size: int, device: torch.device) -> tuple[torch.Tensor, torc
     x_first = gap[..., 0] > gap[..., 1]
     first = torch.where(x_first, axis_action[..., 0], axis_action[..., 1])
     second = torch.where(x_first, axis_action[..., 1], axis_action[..., 0])
-    return first.reshape(-1).to(device), second.reshape(-1).to(device)
+    return first.reshape(-1).to(device, torch.int8), second.reshape(-1).to(device, torch.int8)
 
 
 def greedy(positions: torch.Tensor, size: int, generator: torch.Generator | None = None) -> torch.Tensor:

@@ -6,7 +6,7 @@ and shared by every part of the library (env, teams, features, planner).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import torch
 
@@ -31,10 +31,12 @@ def deltas(device: torch.device | str | None = None) -> torch.Tensor:
 def signed_offset(src: torch.Tensor, dst: torch.Tensor, size: int) -> torch.Tensor:
     """Shortest signed offset from ``src`` to ``dst`` per axis, in ``[-(N-1)//2, N//2]``.
 
-    On an even torus the half-way offset is reported as ``+N/2``.
+    On an even torus the half-way offset is reported as ``+N/2``. Coordinates lie
+    in ``[0, N)``, so a table over the raw difference replaces the (slow) integer
+    remainder.
     """
-    half = (size - 1) // 2
-    return torch.remainder(dst - src + half, size) - half
+    gap = dst - src + (size - 1)  # in [0, 2N - 2]
+    return torus_tables(size, gap.device).offsets.index_select(0, gap.reshape(-1)).view(gap.shape)
 
 
 def axis_distance(src: torch.Tensor, dst: torch.Tensor, size: int) -> torch.Tensor:
@@ -74,9 +76,9 @@ class TorusTables:
     weights: torch.Tensor  # [2] (N, 1): cell id = (x, y) . weights
     coords: torch.Tensor  # [N*N, 2] the (x, y) of each cell id
     moves: torch.Tensor  # [N*N * 5] the cell reached from cell c by action a, at c * 5 + a
-    distance: torch.Tensor  # [N*N * N*N] int16 toroidal Manhattan distance of (a, b) at a * N*N + b (2 N^4 bytes)
     directions: torch.Tensor  # [4] the four moves 0..3
     coords16: torch.Tensor  # [2, N*N] int16 x and y of each cell id
+    offsets: torch.Tensor  # [2N - 1] the signed shortest offset of a raw difference d, at d + N - 1
 
     def ids(self, cells: torch.Tensor) -> torch.Tensor:
         """[..., 2] (x, y) -> [...] flat ids."""
@@ -111,8 +113,19 @@ class TorusTables:
         """The four neighbours in action order, direction-major: [...] -> [4, ...]."""
         return self.step(ids.unsqueeze(0), self.directions.view(-1, *([1] * ids.dim())))
 
+    @cached_property
+    def distance(self) -> torch.Tensor:
+        """[N*N * N*N] int16 toroidal Manhattan distance of (a, b) at a * N*N + b.
+
+        2 N^4 bytes (0.3 MB at N = 20, 20 MB at N = 56), built on first use: the
+        hand-coded teams need it, the env does not.
+        """
+        coords = self.coords.cpu()
+        table = manhattan(coords.unsqueeze(1), coords.unsqueeze(0), self.size)  # [N*N, N*N]
+        return table.reshape(-1).to(self.coords.device, torch.int16)
+
     def dist(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-        """Toroidal Manhattan distance of flat ids ``a`` and ``b`` (broadcast)."""
+        """Toroidal Manhattan distance of flat ids ``a`` and ``b`` (broadcast), int16."""
         flat = a * (self.size * self.size) + b
         return self.distance.index_select(0, flat.reshape(-1)).view(flat.shape)
 
@@ -120,19 +133,19 @@ class TorusTables:
 @lru_cache(maxsize=None)
 def _tables_on(size: int, device: torch.device) -> TorusTables:
     n = size
+    half = (n - 1) // 2
     ids = torch.arange(n * n)
     coords = torch.stack((ids // n, ids % n), dim=-1)  # [N*N, 2]
     reached = torch.remainder(coords.unsqueeze(1) + DELTAS, n)  # [N*N, 5, 2]
     moves = reached[..., 0] * n + reached[..., 1]
-    distance = manhattan(coords.unsqueeze(1), coords.unsqueeze(0), n)  # [N*N, N*N]
     return TorusTables(
         size=n,
         weights=torch.tensor([n, 1], device=device),
         coords=coords.to(device),
         moves=moves.reshape(-1).to(device),
-        distance=distance.reshape(-1).to(device, torch.int16),
         directions=torch.arange(NUM_MOVES, device=device),
         coords16=coords.t().contiguous().to(device, torch.int16),
+        offsets=(torch.remainder(torch.arange(-(n - 1), n) + half, n) - half).to(device),
     )
 
 

@@ -1,7 +1,7 @@
 import pytest
 import torch
 
-from adhoc_torchrl.torus import DELTAS, manhattan, torus_tables
+from adhoc_torchrl.torus import DELTAS, manhattan, signed_offset, torus_tables
 
 
 @pytest.mark.parametrize("size", [3, 4, 7, 20])
@@ -21,6 +21,14 @@ def test_tables_agree_with_the_arithmetic(size):
     distance = tables.dist(ids.unsqueeze(1), ids.unsqueeze(0)).long()  # [N*N, N*N]
     assert torch.equal(distance, manhattan(cells.unsqueeze(1), cells.unsqueeze(0), size))
     assert distance.max() == 2 * (size // 2)
+
+
+@pytest.mark.parametrize("size", [3, 4, 7, 20])
+def test_signed_offset_is_the_short_way_round(size):
+    src, dst = torch.meshgrid(torch.arange(size), torch.arange(size), indexing="ij")
+    offset = signed_offset(src, dst, size)
+    assert torch.equal(torch.remainder(src + offset, size), dst)  # it leads there
+    assert (offset.abs() <= size // 2).all() and (offset > -size / 2).all()  # the short way, +N/2 on a tie
 
 
 def test_tables_are_built_once_per_size_and_device():
