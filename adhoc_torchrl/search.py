@@ -200,7 +200,6 @@ def _rollout(
     return returns
 
 
-@torch.no_grad()
 def uct_search(
     simulator: Simulator,
     roots: torch.Tensor,
@@ -216,11 +215,21 @@ def uct_search(
     ``trees`` > 1 searches each root in that many trees sharing its
     ``config.playouts`` (root parallelism); at most one tree per playout.
     ``rollout_policy`` picks the rollout actions (default: uniformly random).
+
+    The search runs under ``torch.inference_mode`` (thousands of small ops, each
+    cheaper without autograd's bookkeeping); the results are copied out of it, so
+    they are ordinary tensors a training step may use.
     """
-    batch, state_shape = roots.shape[0], roots.shape[1:]
     if isinstance(trees, bool) or not isinstance(trees, int) or trees < 1:
         raise ValueError(f"trees={trees!r} is invalid: must be an integer >= 1")
-    trees = min(trees, config.playouts)
+    with torch.inference_mode():
+        result = _search(simulator, roots, config, generator, terminal, min(trees, config.playouts), rollout_policy)
+    return SearchResult(action=result.action.clone(), visits=result.visits.clone(), values=result.values.clone())
+
+
+def _search(simulator, roots, config, generator, terminal, trees, rollout_policy) -> SearchResult:
+    """``uct_search``'s body, its arguments checked."""
+    batch, state_shape = roots.shape[0], roots.shape[1:]
     if terminal is None:
         terminal = torch.zeros(batch, dtype=torch.bool, device=roots.device)
 
