@@ -6,7 +6,7 @@ teammate model, trained for one epoch on 20 random-play episodes of 100
 steps, seeded), on 100 states from all-greedy play:
 
 - ``oracle``: the sequential UCT of the tests (Python tree, batch-1 simulator
-  calls), ms per decision;
+  calls), ms per decision, on the first ``--oracle-states`` of the 100;
 - ``b1``: one state at a time, as ``MCTSPolicy`` searches it (root parallelism);
 - ``b100/1``: 100 states in one search, one tree each, amortised per decision;
 - ``b100``: 100 states as ``MCTSPolicy`` searches them (``parallel_batch // 100``
@@ -139,8 +139,8 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+")
     parser.add_argument("--playouts", type=int)
     parser.add_argument("--depth", type=int, default=10)
-    parser.add_argument("--oracle-states", type=int, default=3)
-    parser.add_argument("--b1-states", type=int, default=5)
+    parser.add_argument("--oracle-states", type=int, default=6, help="states the sequential oracle times")
+    parser.add_argument("--b1-states", type=int, default=10, help="states timed one at a time")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (training runs use 1)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
