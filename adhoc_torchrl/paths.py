@@ -108,58 +108,68 @@ def first_step_on_shortest_path(
 def first_step_ids(ids: torch.Tensor, dest: torch.Tensor, tables: TorusTables) -> tuple[torch.Tensor, torch.Tensor]:
     """``first_step_on_shortest_path`` on entity-major flat ids [5, B], [4, B] -> [4, B] each."""
     action, found, settled = _certify(ids, dest, tables)
-    arrived = ids[PREY + 1 :] == dest
-    open_worlds = (~settled & ~arrived).amax(0).nonzero().squeeze(-1)  # [K]
+    unsettled = ~settled & (ids[PREY + 1 :] != dest)  # [4, B]
+    open_worlds = unsettled.amax(0).nonzero().squeeze(-1)  # [K]
     if open_worlds.numel():
         positions = tables.cells(ids.t().index_select(0, open_worlds))
         destinations = tables.cells(dest.t().index_select(0, open_worlds))
-        searched, reached = breadth_first_step(positions, destinations, tables.size)
-        action[:, open_worlds] = searched.t()
-        found[:, open_worlds] = reached.t()
+        need = unsettled[:, open_worlds]  # [4, K]
+        searched, reached = breadth_first_step(positions, destinations, tables.size, skip=~need.t())
+        action[:, open_worlds] = torch.where(need, searched.t(), action[:, open_worlds])
+        found[:, open_worlds] = torch.where(need, reached.t(), found[:, open_worlds])
     return action, found
 
 
 def breadth_first_step(
-    positions: torch.Tensor, destinations: torch.Tensor, size: int
+    positions: torch.Tensor, destinations: torch.Tensor, size: int, skip: torch.Tensor | None = None
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """First step of a shortest path from each predator to its destination cell.
 
     positions [B, 5, 2], destinations [B, 4, 2] -> (action [B, 4], found [B, 4]).
-    Every entity is an obstacle. A breadth-first wave grows from each destination
-    (one [N, N] field per predator, all worlds at once); the first wave front that
-    touches a predator's neighbour cells gives the step, the first such cell in
+    Every entity is an obstacle. A breadth-first wave grows from each destination,
+    one [N, N] field per (world, predator) searched; the first wave front that
+    touches the predator's neighbour cells gives the step, the first such cell in
     direction order. Using the predator's own cell as an obstacle changes no
     shortest path from a neighbour on a shortest path, so this matches a search
     from the predator with only the others as obstacles.
+
+    A field leaves the batch as soon as it is settled (reached, or grown as far as
+    it can), so the long waves of a few far predators run on small tensors.
+    ``skip`` ([B, 4] bool) marks predators not to search (their entries come back
+    as not found), as does standing on the destination.
     """
     batch, device = positions.shape[0], positions.device
+    action = torch.zeros(batch, NUM_PREDATORS, dtype=torch.long, device=device)
+    found = torch.zeros(batch, NUM_PREDATORS, dtype=torch.bool, device=device)
+    wanted = ~(positions[:, PREY + 1 :] == destinations).all(-1)  # [B, 4]
+    if skip is not None:
+        wanted &= ~skip
+    world, predator = wanted.nonzero(as_tuple=True)  # [M] each: the fields to grow
+    board = world * NUM_PREDATORS + predator  # [M] flat (world, predator) ids
+    if not board.numel():
+        return action, found
+
     flat = positions[..., 0] * size + positions[..., 1]  # [B, 5]
     free = torch.ones(batch, size * size, dtype=torch.bool, device=device)
     free.scatter_(1, flat, False)
-    free = free.view(batch, 1, size, size)
-
-    dest_flat = destinations[..., 0] * size + destinations[..., 1]  # [B, 4]
-    reach = torch.zeros(batch, NUM_PREDATORS, size * size, dtype=torch.bool, device=device)
-    reach.scatter_(2, dest_flat.unsqueeze(-1), True)
-    reach = reach.view(batch, NUM_PREDATORS, size, size) & free  # an occupied destination is unreachable
-
+    free = free.index_select(0, world).view(-1, size, size)  # [M, N, N]
+    target = (destinations[..., 0] * size + destinations[..., 1]).view(-1).index_select(0, board)  # [M]
+    reach = torch.zeros(board.shape[0], size * size, dtype=torch.bool, device=device)
+    reach.scatter_(1, target.unsqueeze(-1), True)
+    reach = reach.view(-1, size, size) & free  # an occupied destination is unreachable
     around = neighbours(positions[:, PREY + 1 :], size)  # [B, 4, 4 dirs, 2]
-    around_flat = around[..., 0] * size + around[..., 1]  # [B, 4, 4]
-    action = torch.zeros(batch, NUM_PREDATORS, dtype=torch.long, device=device)
-    found = torch.zeros(batch, NUM_PREDATORS, dtype=torch.bool, device=device)
-    arrived = (positions[:, PREY + 1 :] == destinations).all(-1)  # nothing to search for
+    around = (around[..., 0] * size + around[..., 1]).view(-1, 4).index_select(0, board)  # [M, 4]
+
+    action, found = action.view(-1), found.view(-1)
     for _ in range(size * size):
-        hits = torch.gather(reach.view(batch, NUM_PREDATORS, -1), 2, around_flat)  # [B, 4, 4]
-        new = hits.any(-1) & ~found
-        action = torch.where(new, hits.to(torch.uint8).argmax(-1), action)
-        found |= new
-        if bool((found | arrived).all()):
-            break
-        grown = reach | reach.roll(1, 2) | reach.roll(-1, 2) | reach.roll(1, 3) | reach.roll(-1, 3)
+        hits = torch.gather(reach.view(reach.shape[0], -1), 1, around)  # [M, 4]
+        new = hits.any(-1)
+        action[board[new]] = hits[new].to(torch.uint8).argmax(-1)
+        found[board[new]] = True
+        grown = reach | reach.roll(1, 1) | reach.roll(-1, 1) | reach.roll(1, 2) | reach.roll(-1, 2)
         grown &= free
-        if torch.equal(grown, reach):
+        going = ~new & (grown != reach).flatten(1).any(-1)  # neither reached nor stuck
+        if not bool(going.any()):
             break
-        reach = grown
-    return action, found
-
-
+        board, reach, free, around = board[going], grown[going], free[going], around[going]
+    return action.view(batch, NUM_PREDATORS), found.view(batch, NUM_PREDATORS)
