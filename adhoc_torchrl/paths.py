@@ -3,8 +3,8 @@
 The teammate-aware rule needs, for each predator, the first step (in direction
 order) of a shortest path to its destination. A full breadth-first search costs
 an [N, N] field per predator; with only five entities on the board a much cheaper
-certificate settles almost every case exactly, and the search runs only on the
-worlds it leaves open.
+certificate settles almost every case exactly, and the search runs only for the
+predators it leaves open.
 
 Why the predator's own cell can count as an obstacle: a neighbour on a shortest
 path from the predator never needs to pass back through the predator, and every
@@ -98,8 +98,8 @@ def first_step_on_shortest_path(
     positions: torch.Tensor, destinations: torch.Tensor, size: int
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """First steps of shortest paths: positions [B, 5, 2], destinations [B, 4, 2] ->
-    (action [B, 4], found [B, 4]); the certificate everywhere, the search only in
-    the worlds it leaves unsettled."""
+    (action [B, 4], found [B, 4]); the certificate everywhere, the search only for
+    the predators it leaves unsettled."""
     tables = torus_tables(size, positions.device)
     action, found = first_step_ids(tables.entity_ids(positions), tables.entity_ids(destinations), tables)
     return action.t(), found.t()
