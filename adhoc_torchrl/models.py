@@ -32,7 +32,7 @@ from adhoc_torchrl.features import (
     state_features,
     teammate_features,
 )
-from adhoc_torchrl.torus import NUM_MOVES, deltas, torus_tables
+from adhoc_torchrl.torus import NUM_MOVES, torus_tables
 from adhoc_torchrl.world import NUM_ENTITIES, NUM_PREDATORS, check_size
 
 
@@ -203,13 +203,11 @@ class _PursuitWorldModel(TensorDictModuleBase):
         output = self.raw_output(tensordict.get("positions"), tensordict.get("joint_action"))
         return tensordict.set(self.out_keys[0], output)
 
-    def _repaired_next(self, positions: torch.Tensor, moves: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Each entity makes its move (index into torus.DELTAS, [..., 5]), clashes sent back:
-        -> (next positions [..., 5, 2], repaired [...])."""
-        tables = torus_tables(self.size, positions.device)
-        cells = tables.ids(positions)
-        next_cells, repaired = resolve_conflicts(cells, tables.step(cells, moves))
-        return tables.cells(next_cells), repaired
+    def _settle(self, cells: torch.Tensor, proposed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Clashing entities sent back to their cells: flat cell ids [..., 5] ->
+        (next positions [..., 5, 2], repaired [...])."""
+        next_cells, repaired = resolve_conflicts(cells, proposed)
+        return torus_tables(self.size, cells.device).cells(next_cells), repaired
 
     def _sample_proposal(
         self, positions: torch.Tensor, joint_action: torch.Tensor, generator: torch.Generator | None
@@ -260,9 +258,9 @@ class WorldModel(_PursuitWorldModel):
         """-> (next positions [..., 5, 2] long, repaired [...] bool)."""
         step = self.raw_output(positions, joint_action).round().long()
         legal = step.abs().sum(-1, keepdim=True) <= 1  # [..., 5, 1]
-        step = torch.where(legal, step, 0)
-        moves = (step.unsqueeze(-2) == deltas(positions.device)).all(-1).to(torch.uint8).argmax(-1)  # [..., 5]
-        next_positions, clashed = self._repaired_next(positions, moves)
+        tables = torus_tables(self.size, positions.device)
+        proposed = tables.ids(torch.remainder(positions + torch.where(legal, step, 0), self.size))
+        next_positions, clashed = self._settle(tables.ids(positions), proposed)
         return next_positions, clashed | ~legal.squeeze(-1).all(-1)
 
     def _sample_proposal(self, positions, joint_action, generator):
@@ -304,7 +302,9 @@ class CategoricalWorldModel(_PursuitWorldModel):
         self, positions: torch.Tensor, joint_action: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Each entity's most likely move: -> (next positions [..., 5, 2], repaired [...])."""
-        return self._repaired_next(positions, self.raw_output(positions, joint_action).argmax(-1))
+        tables = torus_tables(self.size, positions.device)
+        cells = tables.ids(positions)
+        return self._settle(cells, tables.step(cells, self.raw_output(positions, joint_action).argmax(-1)))
 
     def _sample_proposal(self, positions, joint_action, generator):
         probs = self.displacement_probs(positions, joint_action)  # [B, 5, 5]
@@ -320,8 +320,7 @@ class CategoricalWorldModel(_PursuitWorldModel):
             valid[-1] = True  # none valid: the last draw, repaired below
             first = valid.to(torch.uint8).argmax(0, keepdim=True)  # [1, K]
             proposed[bad] = redraws.gather(0, first.unsqueeze(-1).expand(1, *redraws.shape[1:])).squeeze(0)
-        next_cells, repaired = resolve_conflicts(cells, proposed)
-        return tables.cells(next_cells), repaired
+        return self._settle(cells, proposed)
 
 
 WORLD_MODELS: dict[str, type[_PursuitWorldModel]] = {"mse": WorldModel, "categorical": CategoricalWorldModel}

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import torch
 
-from adhoc_torchrl.torus import NUM_MOVES, TorusTables, neighbours, torus_tables
-from adhoc_torchrl.world import NUM_PREDATORS, PREY
+from adhoc_torchrl.torus import NUM_MOVES, TorusTables, torus_tables
+from adhoc_torchrl.world import PREY
 
 
 def certified_first_step(
@@ -83,7 +83,7 @@ def _certify(ids: torch.Tensor, dest: torch.Tensor, tables: TorusTables) -> tupl
     detour = 2 if size % 2 == 0 else 1
     lower = torch.where(free, torch.where(blocked, lower + detour, lower), big)
     best = upper.amin(0)  # [4 pred, B]
-    index = tables.directions.view(-1, 1, 1).to(torch.int16)
+    index = tables.directions.view(-1, 1, 1)
     action = torch.where(upper == best, index, NUM_MOVES).amin(0).long()  # first in direction order
     before = index < action
     unbeaten = (lower >= best).amin(0) & ~(before & (lower == best)).amax(0)
@@ -109,19 +109,12 @@ def first_step_ids(ids: torch.Tensor, dest: torch.Tensor, tables: TorusTables) -
     """``first_step_on_shortest_path`` on entity-major flat ids [5, B], [4, B] -> [4, B] each."""
     action, found, settled = _certify(ids, dest, tables)
     unsettled = ~settled & (ids[PREY + 1 :] != dest)  # [4, B]
-    open_worlds = unsettled.amax(0).nonzero().squeeze(-1)  # [K]
-    if open_worlds.numel():
-        positions = tables.cells(ids.t().index_select(0, open_worlds))
-        destinations = tables.cells(dest.t().index_select(0, open_worlds))
-        need = unsettled[:, open_worlds]  # [4, K]
-        searched, reached = breadth_first_step(positions, destinations, tables.size, skip=~need.t())
-        action[:, open_worlds] = torch.where(need, searched.t(), action[:, open_worlds])
-        found[:, open_worlds] = torch.where(need, reached.t(), found[:, open_worlds])
-    return action, found
+    searched, reached = _search(ids, dest, unsettled, tables)
+    return torch.where(unsettled, searched, action), torch.where(unsettled, reached, found)
 
 
 def breadth_first_step(
-    positions: torch.Tensor, destinations: torch.Tensor, size: int, skip: torch.Tensor | None = None
+    positions: torch.Tensor, destinations: torch.Tensor, size: int
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """First step of a shortest path from each predator to its destination cell.
 
@@ -131,45 +124,46 @@ def breadth_first_step(
     touches the predator's neighbour cells gives the step, the first such cell in
     direction order. Using the predator's own cell as an obstacle changes no
     shortest path from a neighbour on a shortest path, so this matches a search
-    from the predator with only the others as obstacles.
+    from the predator with only the others as obstacles. A predator on its
+    destination is not searched (not found).
+    """
+    tables = torus_tables(size, positions.device)
+    ids, dest = tables.entity_ids(positions), tables.entity_ids(destinations)
+    action, found = _search(ids, dest, ids[PREY + 1 :] != dest, tables)
+    return action.t(), found.t()
+
+
+def _search(
+    ids: torch.Tensor, dest: torch.Tensor, wanted: torch.Tensor, tables: TorusTables
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """``breadth_first_step`` on entity-major flat ids [5, B], [4, B] for the predators
+    ``wanted`` ([4, B] bool) -> (action [4, B], found [4, B]); the others come back 0,
+    not found.
 
     A field leaves the batch as soon as it is settled (reached, or grown as far as
     it can), so the long waves of a few far predators run on small tensors.
-    ``skip`` ([B, 4] bool) marks predators not to search (their entries come back
-    as not found), as does standing on the destination.
     """
-    batch, device = positions.shape[0], positions.device
-    action = torch.zeros(batch, NUM_PREDATORS, dtype=torch.long, device=device)
-    found = torch.zeros(batch, NUM_PREDATORS, dtype=torch.bool, device=device)
-    wanted = ~(positions[:, PREY + 1 :] == destinations).all(-1)  # [B, 4]
-    if skip is not None:
-        wanted &= ~skip
-    world, predator = wanted.nonzero(as_tuple=True)  # [M] each: the fields to grow
-    board = world * NUM_PREDATORS + predator  # [M] flat (world, predator) ids
-    if not board.numel():
-        return action, found
-
-    flat = positions[..., 0] * size + positions[..., 1]  # [B, 5]
-    free = torch.ones(batch, size * size, dtype=torch.bool, device=device)
-    free.scatter_(1, flat, False)
-    free = free.index_select(0, world).view(-1, size, size)  # [M, N, N]
-    target = (destinations[..., 0] * size + destinations[..., 1]).view(-1).index_select(0, board)  # [M]
-    reach = torch.zeros(board.shape[0], size * size, dtype=torch.bool, device=device)
-    reach.scatter_(1, target.unsqueeze(-1), True)
-    reach = reach.view(-1, size, size) & free  # an occupied destination is unreachable
-    around = neighbours(positions[:, PREY + 1 :], size)  # [B, 4, 4 dirs, 2]
-    around = (around[..., 0] * size + around[..., 1]).view(-1, 4).index_select(0, board)  # [M, 4]
-
-    action, found = action.view(-1), found.view(-1)
-    for _ in range(size * size):
-        hits = torch.gather(reach.view(reach.shape[0], -1), 1, around)  # [M, 4]
-        new = hits.any(-1)
-        action[board[new]] = hits[new].to(torch.uint8).argmax(-1)
-        found[board[new]] = True
-        grown = reach | reach.roll(1, 1) | reach.roll(-1, 1) | reach.roll(1, 2) | reach.roll(-1, 2)
-        grown &= free
-        going = ~new & (grown != reach).flatten(1).any(-1)  # neither reached nor stuck
-        if not bool(going.any()):
-            break
-        board, reach, free, around = board[going], grown[going], free[going], around[going]
-    return action.view(batch, NUM_PREDATORS), found.view(batch, NUM_PREDATORS)
+    size, device = tables.size, ids.device
+    action = torch.zeros(wanted.shape, dtype=torch.long, device=device).view(-1)
+    found = torch.zeros(wanted.shape, dtype=torch.bool, device=device).view(-1)
+    predator, world = wanted.nonzero(as_tuple=True)  # [M] each: the fields to grow
+    board = predator * wanted.shape[1] + world  # [M] flat (predator, world) ids
+    if board.numel():
+        free = torch.ones(board.shape[0], size * size, dtype=torch.bool, device=device)
+        free = free.scatter_(1, ids.index_select(1, world).t(), False).view(-1, size, size)  # [M, N, N]
+        reach = torch.zeros(board.shape[0], size * size, dtype=torch.bool, device=device)
+        reach = reach.scatter_(1, dest.view(-1, 1).index_select(0, board), True).view(-1, size, size)
+        reach &= free  # an occupied destination is unreachable
+        around = tables.around(ids[PREY + 1 :].reshape(-1).index_select(0, board)).t()  # [M, 4]
+        for _ in range(size * size):
+            hits = torch.gather(reach.view(reach.shape[0], -1), 1, around)  # [M, 4]
+            new = hits.any(-1)
+            action[board[new]] = hits[new].to(torch.uint8).argmax(-1)
+            found[board[new]] = True
+            grown = reach | reach.roll(1, 1) | reach.roll(-1, 1) | reach.roll(1, 2) | reach.roll(-1, 2)
+            grown &= free
+            going = ~new & (grown != reach).flatten(1).any(-1)  # neither reached nor stuck
+            if not bool(going.any()):
+                break
+            board, reach, free, around = board[going], grown[going], free[going], around[going]
+    return action.view(wanted.shape), found.view(wanted.shape)

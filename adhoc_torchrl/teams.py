@@ -12,7 +12,7 @@ from typing import Callable
 
 import torch
 
-from adhoc_torchrl.torus import DOWN, LEFT, NUM_MOVES, RIGHT, STAY, UP, torus_tables
+from adhoc_torchrl.torus import DOWN, LEFT, NUM_MOVES, RIGHT, STAY, UP, TorusTables, torus_tables
 from adhoc_torchrl.paths import first_step_ids
 from adhoc_torchrl.world import NUM_PREDATORS, PREY
 
@@ -29,16 +29,15 @@ def _random_moves(batch: int, device, generator: torch.Generator | None) -> torc
     return torch.randint(NUM_MOVES, (batch, NUM_PREDATORS), generator=generator, device=device).t()
 
 
-def _toward_prey(predators: torch.Tensor, around: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+def _toward_prey(predators: torch.Tensor, around: torch.Tensor, tables: TorusTables) -> tuple[torch.Tensor, torch.Tensor]:
     """Which predators stand next to the prey, and the move into it.
 
     predators [4, B] and around [4, B] (the prey's neighbours in action order),
     flat ids -> (adjacent [4, B], action [4, B]). Standing on the prey's ``a``
     neighbour, the move into the prey is ``a``'s opposite.
     """
-    cells = torch.arange(NUM_MOVES, device=predators.device, dtype=torch.int16).view(-1, 1, 1)
     hits = around.unsqueeze(1) == predators.unsqueeze(0)  # [4 cells, 4 pred, B]
-    cell = torch.where(hits, cells, NUM_MOVES).amin(0)  # [4 pred, B]; 4 = not adjacent
+    cell = torch.where(hits, tables.directions.view(-1, 1, 1), NUM_MOVES).amin(0)  # [4 pred, B]; 4 = not adjacent
     into = OPPOSITE.to(cell.device).index_select(0, cell.reshape(-1).long()).view(cell.shape)
     return cell < NUM_MOVES, into
 
@@ -48,14 +47,13 @@ def _taken(cells: torch.Tensor, ids: torch.Tensor) -> torch.Tensor:
     return (ids.unsqueeze(1) == cells.unsqueeze(0)).amax(0)
 
 
-def _first_min(values: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Minimum over dim 0 (size 4) and its first index: [4, ...] -> ([...], [...]).
+def _first_min(values: torch.Tensor, tables: TorusTables) -> tuple[torch.Tensor, torch.Tensor]:
+    """Minimum over dim 0 (size 4) and its first index: int16 [4, ...] -> ([...], [...]).
 
     The index rides in the low bits of the key, because ``argmin`` over a
     non-innermost dim is two orders of magnitude slower than ``amin`` here.
     """
-    index = torch.arange(4, device=values.device, dtype=values.dtype).view(-1, *([1] * (values.dim() - 1)))
-    key = (values * 4 + index).amin(0)
+    key = (values * 4 + tables.directions.view(-1, *([1] * (values.dim() - 1)))).amin(0)
     return key >> 2, (key & 3).long()
 
 
@@ -87,12 +85,12 @@ def greedy(positions: torch.Tensor, size: int, generator: torch.Generator | None
     predators = ids[PREY + 1 :]  # [4, B]
 
     around = tables.around(ids[PREY])  # [4 cells, B]
-    adjacent, toward_prey = _toward_prey(predators, around)
+    adjacent, toward_prey = _toward_prey(predators, around, tables)
     cell_taken = _taken(around, ids)  # [4 cells, B]
     dist = tables.dist(around.unsqueeze(1), predators.unsqueeze(0))  # [4 cells, 4 pred, B]
     dist = dist.masked_fill(cell_taken.unsqueeze(1), 4 * size)
     any_free = ~cell_taken.amin(0)  # [B]
-    target = around.gather(0, _first_min(dist)[1])  # [4 pred, B]
+    target = around.gather(0, _first_min(dist, tables)[1])  # [4 pred, B]
 
     first_table, second_table = _greedy_choices(size, positions.device)
     pair = (predators * (size * size) + target).reshape(-1)
@@ -113,7 +111,7 @@ def assign_destinations(positions: torch.Tensor, size: int) -> torch.Tensor:
     return _assign(ids[PREY + 1 :], tables.around(ids[PREY]), tables).t()
 
 
-def _assign(predators: torch.Tensor, around: torch.Tensor, tables) -> torch.Tensor:
+def _assign(predators: torch.Tensor, around: torch.Tensor, tables: TorusTables) -> torch.Tensor:
     """Repeatedly the predator whose nearest remaining prey-neighbour cell is
     farthest (ties: lower index) takes that cell (ties: direction order).
 
@@ -124,9 +122,9 @@ def _assign(predators: torch.Tensor, around: torch.Tensor, tables) -> torch.Tens
     slots = tables.directions.unsqueeze(1)  # [4, 1]: predator or cell index
     destination = torch.zeros_like(predators)
     for _ in range(NUM_PREDATORS):
-        nearest_dist, nearest_cell = _first_min(dist)  # [4 pred, B]; an assigned predator's is `big`
+        nearest_dist, nearest_cell = _first_min(dist, tables)  # [4 pred, B]; an assigned predator's is `big`
         # the farthest first, ties to the lower index: the first minimum of the negation
-        _, predator = _first_min(nearest_dist.masked_fill(nearest_dist >= big, -1).neg())
+        _, predator = _first_min(nearest_dist.masked_fill(nearest_dist >= big, -1).neg(), tables)
         predator = predator.unsqueeze(0)  # [1, B]
         cell = nearest_cell.gather(0, predator)  # [1, B]
         chosen = slots == predator  # [4 pred, B]
@@ -143,7 +141,7 @@ def aware(positions: torch.Tensor, size: int, generator: torch.Generator | None 
     predators = ids[PREY + 1 :]
     around = tables.around(ids[PREY])  # [4 cells, B]
     dest = around.gather(0, _assign(predators, around, tables))  # [4, B]
-    _, toward_prey = _toward_prey(predators, around)
+    _, toward_prey = _toward_prey(predators, around, tables)
     path_action, found = first_step_ids(ids, dest, tables)
     return torch.where(predators == dest, toward_prey, torch.where(found, path_action, random)).t()
 

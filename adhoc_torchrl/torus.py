@@ -76,7 +76,7 @@ class TorusTables:
     weights: torch.Tensor  # [2] (N, 1): cell id = (x, y) . weights
     coords: torch.Tensor  # [N*N, 2] the (x, y) of each cell id
     moves: torch.Tensor  # [N*N * 5] the cell reached from cell c by action a, at c * 5 + a
-    directions: torch.Tensor  # [4] the four moves 0..3
+    directions: torch.Tensor  # [4] int16 the four moves 0..3 (int16 to index int16 keys and masks)
     coords16: torch.Tensor  # [2, N*N] int16 x and y of each cell id
     offsets: torch.Tensor  # [2N - 1] the signed shortest offset of a raw difference d, at d + N - 1
 
@@ -143,7 +143,7 @@ def _tables_on(size: int, device: torch.device) -> TorusTables:
         weights=torch.tensor([n, 1], device=device),
         coords=coords.to(device),
         moves=moves.reshape(-1).to(device),
-        directions=torch.arange(NUM_MOVES, device=device),
+        directions=torch.arange(NUM_MOVES, device=device, dtype=torch.int16),
         coords16=coords.t().contiguous().to(device, torch.int16),
         offsets=(torch.remainder(torch.arange(-(n - 1), n) + half, n) - half).to(device),
     )

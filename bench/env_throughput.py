@@ -87,7 +87,7 @@ def main() -> None:
     print(header)
     print("-" * len(header))
     for size in args.sizes:
-        base = {k: reference_rate(size, TEAMS.get(k) and k, args.seconds) for k in ("env", "greedy", "aware")}
+        base = {k: reference_rate(size, k if k in TEAMS else None, args.seconds) for k in ("env", "greedy", "aware")}
         base["rules"] = base["env"]
         print(f"{size:>3} {'ref':>5} | " + " | ".join(f"{base[k]:>14,.0f}  {1.0:>5.1f}" for k in kinds))
         for batch in args.batches:
