@@ -18,9 +18,14 @@ The rules, shared with the sequential oracle in the tests:
   new node while the width lasts, and ends the descent; a new outcome beyond the
   width ends the descent without entering the tree, so the returns below a full
   chance node stay samples of the true outcome distribution.
-- From where the descent ended (unless terminal) a rollout takes up to
-  ``depth`` actions, stopping at termination: uniformly random (the thesis), or
-  drawn from a ``rollout_policy`` ``(states, generator) -> actions``.
+- A playout takes at most ``depth`` steps counted from the root: the descent
+  stops at that depth, and from where it ended (unless terminal) a rollout
+  goes on to that depth, stopping at termination. Rollout actions are
+  uniformly random (the thesis), or drawn from a ``rollout_policy``
+  ``(states, generator) -> actions``. (The horizon is fixed, rather than a
+  fixed rollout length after the tree, so that every root action's mean is
+  an estimate of the same ``depth``-step return: with -1 per step, a longer
+  playout would otherwise look worse only for being longer.)
 - The return of a playout from a node is the undiscounted sum of its rewards
   from there on; it is added to every (node, action) on the path.
 - The action played is the root action with the best mean return (ties: lowest
@@ -49,7 +54,7 @@ class SearchConfig:
     """UCT settings; defaults are the thesis's (§5.3): 1000 playouts, depth 10, c = 10."""
 
     playouts: int = 1000
-    depth: int = 10  # rollout steps after the descent
+    depth: int = 10  # steps per playout from the root: the descent, then a rollout
     c: float = 10.0  # exploration constant
     width: int = 8  # distinct outcomes kept below one (node, action)
 
@@ -121,10 +126,12 @@ def _playout(
     node = forest.root[rows]  # [M] flat ids
     prefix = torch.zeros(trees, dtype=torch.float64, device=device)  # rewards so far on each path
     leaf = forest.state.new_zeros(trees, forest.state.shape[1])  # where rollouts start
-    leaf_live = torch.zeros(trees, dtype=torch.bool, device=device)
+    left = torch.zeros(trees, dtype=torch.long, device=device)  # rollout steps left to each leaf
     path: list[tuple[torch.Tensor, torch.Tensor]] = []  # (flat (node, action) ids, return before)
 
-    while rows.numel():
+    for level in range(1, config.depth + 1):  # the descent's steps so far, this one included
+        if not rows.numel():
+            break
         m = rows.numel()
         action = uct_select(*forest.stats(node), config.c)
         next_state, reward, terminated = simulator.step(
@@ -158,13 +165,13 @@ def _playout(
             forest.terminal[fresh] = terminated[new]
             forest.child[edge[new], free.to(torch.uint8).argmax(-1)[new]] = fresh
 
-        go_on = matched & ~terminated
+        go_on = matched & ~terminated & (level < config.depth)
         stop = ~go_on
         leaf[rows[stop]] = next_state[stop]
-        leaf_live[rows[stop]] = ~terminated[stop]
+        left[rows[stop]] = (~terminated[stop]).long() * (config.depth - level)
         rows, node = rows[go_on], onward[go_on]
 
-    total = prefix + _rollout(simulator, leaf, leaf_live, state_shape, config.depth, generator, rollout_policy)
+    total = prefix + _rollout(simulator, leaf, left, state_shape, generator, rollout_policy)
     edge, before = (torch.cat(parts) for parts in zip(*path))
     tree = edge // (forest.nodes * forest.num_actions)
     # a path visits each (tree, node) once, so these flat ids are distinct
@@ -175,28 +182,28 @@ def _playout(
 def _rollout(
     simulator: Simulator,
     start: torch.Tensor,
-    live: torch.Tensor,
+    steps: torch.Tensor,
     state_shape: torch.Size,
-    depth: int,
     generator: torch.Generator | None,
     rollout_policy: RolloutPolicy | None = None,
 ) -> torch.Tensor:
-    """Sum of rewards of up to ``depth`` steps from each live ``start`` ([T, F]), the actions
-    uniformly random or ``rollout_policy``'s."""
+    """Sum of rewards of up to ``steps`` ([T] long) steps from each ``start`` ([T, F]),
+    the actions uniformly random or ``rollout_policy``'s."""
     returns = torch.zeros(start.shape[0], dtype=torch.float64, device=start.device)
-    rows = live.nonzero().squeeze(1)
-    state = start[rows].view(-1, *state_shape)
-    for _ in range(depth):
-        if not rows.numel():
-            break
+    rows = (steps > 0).nonzero().squeeze(1)
+    state, steps = start[rows].view(-1, *state_shape), steps[rows]
+    taken = 0
+    while rows.numel():
         if rollout_policy is None:
             action = torch.randint(simulator.num_actions, (rows.numel(),), generator=generator, device=start.device)
         else:
             action = rollout_policy(state, generator)
         state, reward, terminated = simulator.step(state, action, generator)
         returns[rows] += reward.to(torch.float64)
-        if terminated.any():
-            rows, state = rows[~terminated], state[~terminated]
+        taken += 1
+        go_on = ~terminated & (steps > taken)
+        if not go_on.all():
+            rows, state, steps = rows[go_on], state[go_on], steps[go_on]
     return returns
 
 

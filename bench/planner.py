@@ -2,8 +2,8 @@
 
 For N = 5, 10, 20 and for the true simulator (``plastic``: the rules and the
 greedy team) and the learned one (``mcts``: a categorical world model and a
-teammate model, trained for one epoch on 20 random-play episodes of 100
-steps, seeded), on 100 states from all-greedy play:
+teammate model, trained for 10 epochs on 200 random-play episodes of up to
+100 steps, seeded), on 100 non-terminal states from all-greedy play:
 
 - ``oracle``: the sequential UCT of the tests (Python tree, batch-1 simulator
   calls), ms per decision, on the first ``--oracle-states`` of the 100;
@@ -53,12 +53,15 @@ class Counted:
 
 
 def greedy_play_states(count: int, size: int, seed: int) -> torch.Tensor:
-    """States met in all-greedy episodes: each start played on for 0..29 steps."""
+    """States where all-greedy play asks for a decision: each world plays 0..29 steps,
+    a captured episode starting over from a fresh start (a terminal state is never
+    searched)."""
     g = torch.Generator().manual_seed(seed)
     positions = sample_start_positions(count, size, g)
     stop = torch.randint(30, (count,), generator=g)
     for t in range(30):
-        nxt, _ = transition(positions, greedy(positions, size, g), size, g)
+        nxt, capture = transition(positions, greedy(positions, size, g), size, g)
+        nxt = torch.where(capture.view(-1, 1, 1), sample_start_positions(count, size, g), nxt)
         positions = torch.where((t < stop).view(-1, 1, 1), nxt, positions)
     return positions
 
@@ -91,10 +94,11 @@ def per_state_floor(simulator, size: int, models=None, batches=(256, 1024, 4096,
 
 
 def learned(size: int):
-    """The ``mcts`` agent's simulator, its models fitted a little so that their
-    capture head and outcome spread look like a trained agent's, not noise."""
-    learner = OnlineLearner(size, LearnerConfig(world_model="categorical"), seed=0)
-    learner.observe(random_play("greedy", size, episodes=20, seed=0, max_steps=100))
+    """The ``mcts`` agent's simulator, its models fitted (10 epochs over 200 random-play
+    episodes of up to 100 steps, about the protocol's data) so that their capture head
+    fires and their outcomes spread like a trained agent's, not like noise."""
+    learner = OnlineLearner(size, LearnerConfig(world_model="categorical", epochs=10), seed=0)
+    learner.observe(random_play("greedy", size, episodes=200, seed=0, max_steps=100))
     models = (learner.world_model, learner.teammate_model)
     return learned_simulator(*models), models
 

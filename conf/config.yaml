@@ -21,7 +21,7 @@ train:
 
 planner:             # UCT of the planning agents (mcts, plastic, plastic_nn), thesis §5.3
   playouts: 1000     # per decision
-  depth: 10          # rollout steps after the tree
+  depth: 10          # steps per playout, counted from the root: the tree's, then the rollout's
   rollout: random    # rollout moves: random (the thesis) or team (predator 0 moves as the team would, as the agent knows the team)
   c: 10.0            # UCT exploration constant
   width: 8           # distinct sampled outcomes kept below one (node, action)

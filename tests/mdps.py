@@ -37,11 +37,12 @@ class TabularMDP:
         nxt = torch.multinomial(self.P[s, actions], 1, generator=generator)  # [B, 1]
         return nxt, self.R[s, actions, nxt[:, 0]], self.terminal[nxt[:, 0]]
 
-    def q_values(self, state: int = 0, sweeps: int = 100) -> torch.Tensor:
-        """Optimal undiscounted action values of ``state`` ([A])."""
+    def q_values(self, state: int = 0, horizon: int = 100) -> torch.Tensor:
+        """Optimal undiscounted action values of ``state`` ([A]) over at most ``horizon``
+        steps (the default outlasts every episode): ``horizon`` sweeps of value iteration."""
         P, R = self.P.double(), self.R.double()
         v = torch.zeros(P.shape[0], dtype=torch.float64)
-        for _ in range(sweeps):
+        for _ in range(horizon):
             q = (P * (R + torch.where(self.terminal, 0.0, v))).sum(-1)  # [S, A]
             v = q.max(-1).values
         return q[state]

@@ -32,7 +32,8 @@ class Node:
 
 
 def sequential_uct(simulator, root: torch.Tensor, playouts: int, depth: int, c: float, width: int, generator):
-    """Search one root state ([...], no batch dim). Returns (action, visits[A], mean values[A])."""
+    """Search one root state ([...], no batch dim), each playout at most ``depth`` steps
+    from the root. Returns (action, visits[A], mean values[A])."""
     num_actions = simulator.num_actions
     tree = Node(root.unsqueeze(0), 0.0, False, num_actions)
     for _ in range(playouts):
@@ -44,7 +45,7 @@ def sequential_uct(simulator, root: torch.Tensor, playouts: int, depth: int, c: 
             path.append((node, a, r))
             key = (tuple(nxt.flatten().tolist()), r, term)
             child = next((k for k in node.children[a] if k.key == key), None)
-            if child is not None and not term:
+            if child is not None and not term and len(path) < depth:
                 node = child
                 continue
             if child is None and len(node.children[a]) < width:
@@ -55,7 +56,7 @@ def sequential_uct(simulator, root: torch.Tensor, playouts: int, depth: int, c: 
         ret = 0.0
         if rollout_from is not None:
             state = rollout_from
-            for _ in range(depth):
+            for _ in range(depth - len(path)):
                 action = torch.randint(num_actions, (1,), generator=generator)
                 state, r, term = simulator.step(state, action, generator)
                 ret += float(r[0])

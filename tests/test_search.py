@@ -98,15 +98,26 @@ def test_values_with_a_random_transition_converge_to_the_truth():
 
 @pytest.mark.parametrize("slip, tolerance", [(0.0, 0.05), (0.3, 0.25)], ids=["deterministic", "slippery"])
 def test_chain_value_of_the_best_action_converges(slip, tolerance):
-    mdp = race(slip=slip)
-    best = mdp.q_values()[FORWARD]
+    mdp, depth = race(slip=slip), 3
+    best = mdp.q_values(horizon=depth)[FORWARD]  # a playout's horizon is `depth` steps from the root
     errors = []
     for playouts in (10, 100, 1000):
-        result = uct_search(mdp, _roots(16), SearchConfig(playouts=playouts, depth=3, c=2.0), _gen(0))
+        result = uct_search(mdp, _roots(16), SearchConfig(playouts=playouts, depth=depth, c=2.0), _gen(0))
         errors.append(float((result.values[:, FORWARD] - best).abs().mean()))
         assert result.visits.sum(-1).eq(playouts).all()
     assert errors[2] < errors[1] < errors[0] and errors[2] < tolerance
     assert (result.action == FORWARD).all() and (result.values[:, BACK] < result.values[:, FORWARD]).all()
+
+
+@pytest.mark.parametrize("trees", [1, 4])
+def test_every_playout_lasts_depth_steps_from_the_root(trees):
+    # A goal 12 cells away: no playout of 4 steps reaches it, so each one returns exactly -4,
+    # however deep the (deterministic, so soon deep) tree has grown on its path.
+    mdp, depth = race(length=12, deadline=30), 4
+    result = uct_search(mdp, _roots(2), SearchConfig(playouts=200, depth=depth, c=2.0), _gen(0), trees=trees)
+    assert result.values.eq(-depth).all() and result.visits.sum(-1).eq(200).all()
+    _, visits, values = sequential_uct(mdp, _roots(1)[0], 200, depth, 2.0, 8, _gen(0))
+    assert values == [-depth, -depth] and sum(visits) == 200
 
 
 def test_same_seed_same_result_and_seeds_matter():
