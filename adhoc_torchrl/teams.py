@@ -104,13 +104,6 @@ def greedy(positions: torch.Tensor, size: int, generator: torch.Generator | None
     return torch.where(adjacent, toward_prey, torch.where(any_free, chosen, random)).t()
 
 
-def assign_destinations(positions: torch.Tensor, size: int) -> torch.Tensor:
-    """Teammate-aware destination assignment: [B, 5, 2] -> cell index [B, 4] in 0..3."""
-    tables = torus_tables(size, positions.device)
-    ids = tables.entity_ids(positions)  # [5, B]
-    return _assign(ids[PREY + 1 :], tables.around(ids[PREY]), tables).t()
-
-
 def _assign(predators: torch.Tensor, around: torch.Tensor, tables: TorusTables) -> torch.Tensor:
     """Repeatedly the predator whose nearest remaining prey-neighbour cell is
     farthest (ties: lower index) takes that cell (ties: direction order).

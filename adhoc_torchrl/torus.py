@@ -50,19 +50,6 @@ def manhattan(src: torch.Tensor, dst: torch.Tensor, size: int) -> torch.Tensor:
     return axis_distance(src, dst, size).sum(-1)
 
 
-def neighbours(cells: torch.Tensor, size: int) -> torch.Tensor:
-    """The four neighbour cells in action order: [..., 2] -> [..., 4, 2]."""
-    return torch.remainder(cells.unsqueeze(-2) + deltas(cells.device)[:NUM_MOVES], size)
-
-
-def occupied(cells: torch.Tensor, positions: torch.Tensor) -> torch.Tensor:
-    """Whether each cell holds an entity.
-
-    cells [B, K, 2], positions [B, E, 2] -> [B, K] bool.
-    """
-    return (cells.unsqueeze(-2) == positions.unsqueeze(-3)).all(-1).any(-1)
-
-
 @dataclass(frozen=True)
 class TorusTables:
     """Lookup tables of one N x N torus on one device, over flat cell ids ``x * N + y``.

@@ -10,7 +10,7 @@ from adhoc_torchrl.models import (
     make_world_model,
     resolve_conflicts,
 )
-from adhoc_torchrl.torus import deltas, manhattan, occupied, torus_tables
+from adhoc_torchrl.torus import deltas, manhattan, torus_tables
 from adhoc_torchrl.world import sample_start_positions
 
 torch.set_num_threads(1)
@@ -41,7 +41,8 @@ def free_predators(data, size):
     targets = torch.remainder(positions[:, 1:] + deltas()[data["joint_action"]], size)  # [n, 4, 2]
     shared = (targets.unsqueeze(1) == targets.unsqueeze(2)).all(-1).sum(-1) > 1
     reachable_by_prey = manhattan(targets, positions[:, :1], size) <= 1
-    return ~(occupied(targets, positions) | shared | reachable_by_prey)
+    occupied = (targets.unsqueeze(2) == positions.unsqueeze(1)).all(-1).any(-1)  # [n, 4]
+    return ~(occupied | shared | reachable_by_prey)
 
 
 # ---- the contract the planner relies on -------------------------------------------------
