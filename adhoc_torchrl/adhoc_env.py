@@ -1,6 +1,8 @@
 """The world as the ad hoc agent sees it: it plays predator 0, a team plays the rest."""
 from __future__ import annotations
 
+from typing import Mapping
+
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Categorical
@@ -15,15 +17,16 @@ TEAMMATES = NUM_PREDATORS - 1
 class AdHocEnv(PursuitEnv):
     """``PursuitEnv`` whose action is predator 0's alone (``"action"``, [B]).
 
-    The teammates' actions come from ``team`` on the same state and generator,
+    The teammates' actions come from ``team`` (a name, with ``team_options`` as
+    ``make_team`` takes them, or a ``TeamPolicy``) on the same state and generator,
     and are reported on every step as ``("next", "teammate_action")`` ([B, 3],
     predators 1..3): the actions the ad hoc agent observed its teammates take on
     that transition (zeros after a reset, where no transition led in).
     """
 
-    def __init__(self, team: str | TeamPolicy = "greedy", **world_kwargs):
+    def __init__(self, team: str | TeamPolicy = "greedy", team_options: Mapping | None = None, **world_kwargs):
         self.team_name = team if isinstance(team, str) else getattr(team, "__name__", "custom")
-        self.team = make_team(team) if isinstance(team, str) else team
+        self.team = make_team(team, **(team_options or {})) if isinstance(team, str) else team
         super().__init__(**world_kwargs)
 
     def _make_specs(self) -> None:

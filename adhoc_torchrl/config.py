@@ -5,10 +5,11 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from adhoc_torchrl.learner import LearnerConfig
 from adhoc_torchrl.search import SearchConfig
+from adhoc_torchrl.teams import make_team
 from adhoc_torchrl.world import MIN_SIZE
 
 GROUPS = ("agent", "team", "world")
@@ -83,12 +84,21 @@ def _check_section(cfg: DictConfig, section: str, build) -> None:
         raise ConfigError(f"{section}.{error}") from None
 
 
+def team_options(cfg: DictConfig) -> dict:
+    """The team group's settings other than its name: ``make_team``'s options."""
+    return {key: value for key, value in OmegaConf.to_container(cfg.team).items() if key != "name"}
+
+
 def validate(cfg: DictConfig, known_agents, known_teams) -> None:
     """Check the composed config's values."""
     if cfg.agent.name not in known_agents:
         raise ConfigError(f"agent={cfg.agent.name} is not available: choose one of {', '.join(known_agents)}")
     if cfg.team.name not in known_teams:
         raise ConfigError(f"team={cfg.team.name} is not available: choose one of {', '.join(known_teams)}")
+    try:
+        make_team(cfg.team.name, **team_options(cfg))
+    except ValueError as error:
+        raise ConfigError(str(error)) from None
     _check_int(cfg, "world.size", MIN_SIZE)
     _check_int(cfg, "world.max_steps", 1)
     _check_int(cfg, "eval.episodes", 1)

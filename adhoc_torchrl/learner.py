@@ -147,7 +147,7 @@ class OnlineLearner:
 
 
 def random_play(
-    team: str, size: int, episodes: int, seed: int, max_steps: int = 500, prey_can_stay: bool = False
+    team: str, size: int, episodes: int, seed: int, max_steps: int = 500, prey_can_stay: bool = True
 ) -> TensorDictBase:
     """``episodes`` episodes of a uniformly random ad hoc agent with ``team``: batch [episodes, T].
 

@@ -21,7 +21,7 @@ from adhoc_torchrl.world import NUM_ENTITIES, NUM_PREDATORS, PursuitEnv
 class PursuitParallelEnv(ParallelEnv):
     metadata = {"name": "pursuit_adhoc_v0", "render_modes": ["ansi"]}
 
-    def __init__(self, size: int = 5, max_steps: int = 500, prey_can_stay: bool = False, render_mode: str | None = None):
+    def __init__(self, size: int = 5, max_steps: int = 500, prey_can_stay: bool = True, render_mode: str | None = None):
         self.world = PursuitEnv(size=size, batch_size=1, max_steps=max_steps, prey_can_stay=prey_can_stay)
         self.size = size
         self.render_mode = render_mode

@@ -27,6 +27,7 @@ from tqdm import tqdm
 from adhoc_torchrl.adhoc_env import AdHocEnv
 from adhoc_torchrl.agents import AdHocAgent, make_agent
 from adhoc_torchrl.checkpoint import CheckpointError
+from adhoc_torchrl.config import team_options
 from adhoc_torchrl.evaluation import evaluation_start_states, play_episodes, summarize
 
 CHECKPOINT = "checkpoint.pt"
@@ -70,6 +71,7 @@ def flat_hparams(config: dict) -> dict[str, float | int | str | bool]:
 def make_env(cfg: DictConfig, batch_size: int) -> AdHocEnv:
     return AdHocEnv(
         cfg.team.name,
+        team_options(cfg),
         size=cfg.world.size,
         batch_size=batch_size,
         max_steps=cfg.world.max_steps,

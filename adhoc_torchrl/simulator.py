@@ -84,17 +84,17 @@ def team_rollout(team: TeamPolicy, size: int):
     return partial(_team_own_move, team, check_size(size))
 
 
-def true_dynamics(size: int, prey_can_stay: bool = False) -> Dynamics:
+def true_dynamics(size: int, prey_can_stay: bool = True) -> Dynamics:
     """The world's rules (``world.transition``)."""
     return partial(_true_dynamics, check_size(size), bool(prey_can_stay))
 
 
-def plastic_simulator(team: TeamPolicy, size: int, prey_can_stay: bool = False) -> PursuitSimulator:
+def plastic_simulator(team: TeamPolicy, size: int, prey_can_stay: bool = True) -> PursuitSimulator:
     """PLASTIC-Model: true dynamics and the true teammate policy."""
     return PursuitSimulator(true_teammates(team, size), true_dynamics(size, prey_can_stay))
 
 
-def plastic_nn_simulator(teammate_model, size: int, prey_can_stay: bool = False) -> PursuitSimulator:
+def plastic_nn_simulator(teammate_model, size: int, prey_can_stay: bool = True) -> PursuitSimulator:
     """PLASTIC-Model(NN): true dynamics, teammates sampled from a learned ``TeammateModel``."""
     return PursuitSimulator(teammate_model.sample_actions, true_dynamics(size, prey_can_stay))
 

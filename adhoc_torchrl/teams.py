@@ -4,16 +4,21 @@ A team is a function ``(positions[B, 5, 2], size, generator) -> actions[B, 4]``
 giving every predator's action under that team's (homogeneous) rule; the ad hoc
 env takes the teammates' entries from it. Random fallbacks draw from the
 generator they are handed, so runs are reproducible.
+
+By default the rules are the thesis code's (SPEC.md §2), the code that produced
+its table; each point where the thesis text or an earlier reading differs is a
+keyword option (``make_team`` and ``conf/team/*.yaml`` name them).
 """
 from __future__ import annotations
 
-from functools import lru_cache
-from typing import Callable
+from functools import lru_cache, partial
+from typing import Callable, Sequence
 
 import torch
 
-from adhoc_torchrl.torus import DOWN, LEFT, NUM_MOVES, RIGHT, STAY, UP, TorusTables, torus_tables
+from adhoc_torchrl.torus import ACTION_NAMES, DOWN, LEFT, NUM_MOVES, RIGHT, STAY, UP, TorusTables, torus_tables
 from adhoc_torchrl.paths import first_step_ids
+from adhoc_torchrl.thesis_path import NEIGHBOUR_ORDER, thesis_path_table
 from adhoc_torchrl.world import NUM_PREDATORS, PREY
 
 # The move that undoes each move, and each axis's step the positive / negative way (x, y).
@@ -22,6 +27,24 @@ AXIS_POSITIVE = torch.tensor([RIGHT, UP])
 AXIS_NEGATIVE = torch.tensor([LEFT, DOWN])
 
 TeamPolicy = Callable[[torch.Tensor, int, "torch.Generator | None"], torch.Tensor]
+
+HELD_DESTINATION = ("approach", "random")
+PATHS = ("thesis", "shortest")
+
+
+@lru_cache(maxsize=None)
+def _scan(cell_order: tuple[int, ...], device: torch.device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The scan order as tensors [4] each: the move from the prey to each scanned
+    cell, the move from each scanned cell back to the prey, each move's place in the scan."""
+    order = torch.tensor(cell_order, device=device)
+    place = torch.empty_like(order).scatter_(0, order, torch.arange(NUM_MOVES, device=device))
+    return order, OPPOSITE.to(device).index_select(0, order), place.to(torch.int16)
+
+
+def _prey_cells(prey: torch.Tensor, cell_order: Sequence[int], tables: TorusTables) -> torch.Tensor:
+    """The prey's neighbour cells in scan order: [B] -> [4 cells, B]."""
+    order = _scan(tuple(cell_order), prey.device)[0]
+    return tables.step(prey.unsqueeze(0), order.view(-1, 1))
 
 
 def _random_moves(batch: int, device, generator: torch.Generator | None) -> torch.Tensor:
@@ -76,21 +99,28 @@ def _greedy_choices(size: int, device: torch.device) -> tuple[torch.Tensor, torc
     return first.reshape(-1).to(device, torch.int8), second.reshape(-1).to(device, torch.int8)
 
 
-def greedy(positions: torch.Tensor, size: int, generator: torch.Generator | None = None) -> torch.Tensor:
-    """Greedy predators (SPEC.md §2): head for the nearest free cell next to the prey."""
+def greedy(
+    positions: torch.Tensor,
+    size: int,
+    generator: torch.Generator | None = None,
+    *,
+    cell_order: Sequence[int] = NEIGHBOUR_ORDER,
+) -> torch.Tensor:
+    """Greedy predators (SPEC.md §2): head for the nearest free cell next to the prey,
+    the first in ``cell_order`` among equally near ones."""
     tables = torus_tables(size, positions.device)
     batch = positions.shape[0]
     random = _random_moves(batch, positions.device, generator)  # [4, B]
     ids = tables.entity_ids(positions)  # [5, B]
     predators = ids[PREY + 1 :]  # [4, B]
 
-    around = tables.around(ids[PREY])  # [4 cells, B]
-    adjacent, toward_prey = _toward_prey(predators, around, tables)
-    cell_taken = _taken(around, ids)  # [4 cells, B]
-    dist = tables.dist(around.unsqueeze(1), predators.unsqueeze(0))  # [4 cells, 4 pred, B]
+    adjacent, toward_prey = _toward_prey(predators, tables.around(ids[PREY]), tables)
+    cells = _prey_cells(ids[PREY], cell_order, tables)  # [4 cells, B]
+    cell_taken = _taken(cells, ids)  # [4 cells, B]
+    dist = tables.dist(cells.unsqueeze(1), predators.unsqueeze(0))  # [4 cells, 4 pred, B]
     dist = dist.masked_fill(cell_taken.unsqueeze(1), 4 * size)
     any_free = ~cell_taken.amin(0)  # [B]
-    target = around.gather(0, _first_min(dist, tables)[1])  # [4 pred, B]
+    target = cells.gather(0, _first_min(dist, tables)[1])  # [4 pred, B]
 
     first_table, second_table = _greedy_choices(size, positions.device)
     pair = (predators * (size * size) + target).reshape(-1)
@@ -104,13 +134,13 @@ def greedy(positions: torch.Tensor, size: int, generator: torch.Generator | None
     return torch.where(adjacent, toward_prey, torch.where(any_free, chosen, random)).t()
 
 
-def _assign(predators: torch.Tensor, around: torch.Tensor, tables: TorusTables) -> torch.Tensor:
+def _assign(predators: torch.Tensor, cells: torch.Tensor, tables: TorusTables) -> torch.Tensor:
     """Repeatedly the predator whose nearest remaining prey-neighbour cell is
-    farthest (ties: lower index) takes that cell (ties: direction order).
+    farthest (ties: lower index) takes that cell (ties: the first in ``cells``).
 
-    predators [4, B], around [4 cells, B] flat ids -> cell index [4, B].
+    predators [4, B], cells [4 cells, B] flat ids -> cell index [4, B].
     """
-    dist = tables.dist(around.unsqueeze(1), predators.unsqueeze(0))  # [4 cells, 4 pred, B]
+    dist = tables.dist(cells.unsqueeze(1), predators.unsqueeze(0))  # [4 cells, 4 pred, B]
     big = 4 * tables.size + 1
     slots = tables.directions.unsqueeze(1)  # [4, 1]: predator or cell index
     destination = torch.zeros_like(predators)
@@ -126,23 +156,112 @@ def _assign(predators: torch.Tensor, around: torch.Tensor, tables: TorusTables) 
     return destination
 
 
-def aware(positions: torch.Tensor, size: int, generator: torch.Generator | None = None) -> torch.Tensor:
-    """Teammate-aware predators (SPEC.md §2): assigned destinations, shortest paths."""
+def aware(
+    positions: torch.Tensor,
+    size: int,
+    generator: torch.Generator | None = None,
+    *,
+    cell_order: Sequence[int] = NEIGHBOUR_ORDER,
+    held_destination: str = "approach",
+    path: str = "thesis",
+) -> torch.Tensor:
+    """Teammate-aware predators (SPEC.md §2): assigned destinations, then a path there.
+
+    ``held_destination``: a destination another predator stands on is approached
+    as if free (``approach``, the thesis code: whoever holds it is no obstacle) or
+    makes a random move (``random``). ``path``: the thesis code's path choice
+    (``thesis``, see ``thesis_path``) or a shortest path, ties in action order
+    (``shortest``).
+    """
     tables = torus_tables(size, positions.device)
     random = _random_moves(positions.shape[0], positions.device, generator)  # [4, B]
     ids = tables.entity_ids(positions)  # [5, B]
     predators = ids[PREY + 1 :]
-    around = tables.around(ids[PREY])  # [4 cells, B]
-    dest = around.gather(0, _assign(predators, around, tables))  # [4, B]
-    _, toward_prey = _toward_prey(predators, around, tables)
-    path_action, found = first_step_ids(ids, dest, tables)
-    return torch.where(predators == dest, toward_prey, torch.where(found, path_action, random)).t()
+    cells = _prey_cells(ids[PREY], cell_order, tables)  # [4 cells, B]
+    slot = _assign(predators, cells, tables)  # [4 pred, B]
+    dest = cells.gather(0, slot)  # [4, B]
+    _, toward_prey = _toward_prey(predators, tables.around(ids[PREY]), tables)
+    obstacles = ids.unsqueeze(1)  # [5, 1, B]: the same for every predator
+    if held_destination == "approach":  # the holder of a predator's destination stands in its own cell's stead
+        obstacles = torch.where(obstacles == dest.unsqueeze(0), predators.unsqueeze(0), obstacles)  # [5, 4, B]
+    elif held_destination != "random":
+        raise ValueError(f"held_destination={held_destination!r} is invalid: choose one of {', '.join(HELD_DESTINATION)}")
+    if path == "thesis":
+        back = _scan(tuple(cell_order), positions.device)[1]
+        prey_side = back.index_select(0, slot.view(-1)).view(slot.shape)  # the prey's side of each destination
+        step, found = _thesis_first_step(predators, obstacles, dest, prey_side, cell_order, tables)
+    elif path == "shortest":
+        step, found = first_step_ids(predators, obstacles, dest, tables)
+    else:
+        raise ValueError(f"path={path!r} is invalid: choose one of {', '.join(PATHS)}")
+    return torch.where(predators == dest, toward_prey, torch.where(found, step, random)).t()
+
+
+def _thesis_first_step(
+    predators: torch.Tensor,
+    obstacles: torch.Tensor,
+    dest: torch.Tensor,
+    prey_side: torch.Tensor,
+    cell_order: Sequence[int],
+    tables: TorusTables,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The thesis path rule's first step (``thesis_path``): predators, dest, prey_side
+    (the prey's direction from the destination) [4, B], obstacles [5, P, B] ->
+    (action [4, B], found [4, B]).
+
+    The table's step where no other predator that is an obstacle stands on a
+    cell its search tested; elsewhere the table's step if it starts a shortest
+    path, else the first shortest step in ``cell_order``.
+    """
+    table = thesis_path_table(tables.size, predators.device)
+    cells = tables.size * tables.size
+    key = tables.offset_id(predators, dest) * NUM_MOVES + prey_side  # [4 pred, B]
+    prefer = table.first.index_select(0, key.view(-1)).view(key.shape)  # int16, -1: none
+    # Predator j seen from predator i, at [j, i]: [4 mate, 4 pred, B].
+    mates = tables.offset_id(predators.unsqueeze(0), predators.unsqueeze(1))
+    tested = table.touched.index_select(0, (key.unsqueeze(0) * cells + mates).view(-1)).view(mates.shape)
+    blocks = (obstacles.unsqueeze(1) == predators.view(1, NUM_PREDATORS, 1, -1)).amax(0)  # [4 mate, P, B]
+    others = ~torch.eye(NUM_PREDATORS, dtype=torch.bool, device=predators.device).unsqueeze(-1)  # [4 mate, 4 pred, 1]
+    exact = (prefer >= 0) & ~(tested & blocks & others).amax(0)
+    # Ties among shortest first steps: the table's step, then the scan order ([4 nbr, 4 pred, B]).
+    neighbour = tables.directions.view(-1, 1, 1)
+    place = _scan(tuple(cell_order), predators.device)[2].view(-1, 1, 1)
+    demoted = (neighbour != prefer.unsqueeze(0)).to(torch.int16) * NUM_MOVES
+    preference = (place + demoted) * NUM_MOVES + neighbour
+    step, found = first_step_ids(predators, obstacles, dest, tables, preference)
+    return torch.where(exact, prefer.long(), step), found | exact
 
 
 TEAMS: dict[str, TeamPolicy] = {"greedy": greedy, "aware": aware}
 
 
-def make_team(name: str) -> TeamPolicy:
+TEAM_OPTIONS: dict[str, tuple[str, ...]] = {
+    "greedy": ("cell_order",),
+    "aware": ("cell_order", "held_destination", "path"),
+}
+
+
+CHOICES = {"held_destination": HELD_DESTINATION, "path": PATHS}
+
+
+def _moves(value) -> tuple[int, ...]:
+    """``cell_order`` from names (``[right, left, up, down]``) to action indices."""
+    names = ACTION_NAMES[:NUM_MOVES]
+    shown = value if isinstance(value, str) else list(value)
+    if isinstance(value, str) or sorted(map(str, value)) != sorted(names):
+        raise ValueError(f"team.cell_order={shown!r} is invalid: must list {', '.join(names)} once each")
+    return tuple(names.index(str(name)) for name in value)
+
+
+def make_team(name: str, **options) -> TeamPolicy:
+    """The team ``name`` with its options (``TEAM_OPTIONS``; see ``conf/team/*.yaml``)."""
     if name not in TEAMS:
         raise ValueError(f"team {name!r} is unknown: choose one of {', '.join(TEAMS)}")
-    return TEAMS[name]
+    for key in options:
+        if key not in TEAM_OPTIONS[name]:
+            raise ValueError(f"team.{key} is not an option of team {name}: choose from {', '.join(TEAM_OPTIONS[name])}")
+        if key in CHOICES and options[key] not in CHOICES[key]:
+            raise ValueError(f"team.{key}={options[key]!r} is invalid: choose one of {', '.join(CHOICES[key])}")
+    if "cell_order" in options:
+        options["cell_order"] = _moves(options["cell_order"])
+    return partial(TEAMS[name], **options) if options else TEAMS[name]

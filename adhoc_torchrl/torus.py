@@ -116,6 +116,20 @@ class TorusTables:
         flat = a * (self.size * self.size) + b
         return self.distance.index_select(0, flat.reshape(-1)).view(flat.shape)
 
+    @cached_property
+    def offset_ids(self) -> torch.Tensor:
+        """[N*N * N*N] int32 flat id of the offset ``b - a`` (each axis mod N) at
+        a * N*N + b: the cell ``b`` as seen from ``a`` moved to (0, 0). 4 N^4 bytes,
+        built on first use (the thesis path rule needs it)."""
+        coords = self.coords.cpu()
+        offset = torch.remainder(coords.unsqueeze(0) - coords.unsqueeze(1), self.size)  # [N*N a, N*N b, 2]
+        return (offset[..., 0] * self.size + offset[..., 1]).reshape(-1).to(self.coords.device, torch.int32)
+
+    def offset_id(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+        """The flat id of ``b`` seen from ``a`` (broadcast), int32."""
+        flat = a * (self.size * self.size) + b
+        return self.offset_ids.index_select(0, flat.reshape(-1)).view(flat.shape)
+
 
 @lru_cache(maxsize=None)
 def _tables_on(size: int, device: torch.device) -> TorusTables:

@@ -94,7 +94,7 @@ def transition(
     predator_actions: torch.Tensor,
     size: int,
     generator: torch.Generator | None = None,
-    prey_can_stay: bool = False,
+    prey_can_stay: bool = True,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """One step of the true dynamics: sample the prey's move and the turn order.
 
@@ -131,7 +131,7 @@ class PursuitEnv(EnvBase):
         size: int = 5,
         batch_size: int | torch.Size | tuple = 1,
         max_steps: int = 500,
-        prey_can_stay: bool = False,
+        prey_can_stay: bool = True,
         device: torch.device | str = "cpu",
         seed: int | None = None,
     ):

@@ -13,7 +13,7 @@ threads: 1           # torch CPU threads per run; small batched tensors gain lit
 world:
   size: ???          # set by the world group; any size >= 3 via world.size=N
   max_steps: 500     # step cap: a capped episode scores the cap and is counted
-  prey_can_stay: false
+  prey_can_stay: true   # the prey's 5 moves, stay included (the thesis code); false: the thesis text's 4
 
 train:
   epsilon: 0.9       # exploration of the ad hoc agent in training episodes

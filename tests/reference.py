@@ -7,6 +7,7 @@ Actions: 0 up (y+1), 1 down (y-1), 2 left (x-1), 3 right (x+1), 4 stay.
 """
 from __future__ import annotations
 
+import heapq
 import random
 from collections import deque
 
@@ -23,8 +24,12 @@ def dist(a, b, n):
     return min(ax, n - ax) + min(ay, n - ay)
 
 
-def prey_cells(state, n):
-    return [move(state[0], a, n) for a in range(4)]
+# The prey's neighbour cells are scanned right, left, up, down (SPEC.md §2).
+SCAN = (3, 2, 0, 1)
+
+
+def prey_cells(state, n, order=SCAN):
+    return [move(state[0], a, n) for a in order]
 
 
 def is_capture(state, n):
@@ -42,7 +47,7 @@ def apply_moves(state, moves, order, n):
     return state
 
 
-def step(state, predator_actions, n, rng: random.Random, prey_can_stay=False):
+def step(state, predator_actions, n, rng: random.Random, prey_can_stay=True):
     prey_action = rng.randrange(5 if prey_can_stay else 4)
     order = list(range(5))
     rng.shuffle(order)
@@ -69,12 +74,12 @@ def axis_step(s, t, n, positive, negative):
     return positive if 2 * fwd < n else negative
 
 
-def greedy_action(state, i, n, rng):
+def greedy_action(state, i, n, rng, cell_order=SCAN):
     """Action of predator i (0..3); None where the rule falls back to random."""
     me, prey = state[1 + i], state[0]
     if dist(me, prey, n) == 1:
         return toward_adjacent(me, prey, n)
-    free = [c for c in prey_cells(state, n) if c not in state]
+    free = [c for c in prey_cells(state, n, cell_order) if c not in state]
     if not free:
         return None
     target = min(free, key=lambda c: dist(me, c, n))  # min keeps the first of ties
@@ -91,8 +96,8 @@ def greedy_action(state, i, n, rng):
     return None
 
 
-def aware_destinations(state, n):
-    cells = prey_cells(state, n)
+def aware_destinations(state, n, cell_order=SCAN):
+    cells = prey_cells(state, n, cell_order)
     left_pred, left_cells = [0, 1, 2, 3], [0, 1, 2, 3]
     dest = {}
     while left_pred:
@@ -123,26 +128,93 @@ def bfs_from(goal, blocked, n):
     return far
 
 
-def aware_action(state, i, n, rng, dest=None):
-    me, prey = state[1 + i], state[0]
-    dest = (dest or aware_destinations(state, n))[i]
-    if me == dest:
-        return toward_adjacent(me, prey, n)
-    blocked = set(state) - {me}
-    if dest in blocked:
-        return None
+def shortest_steps(me, dest, blocked, n):
+    """The moves that start a shortest path from ``me`` to ``dest`` around ``blocked``."""
     far = bfs_from(dest, blocked, n)
     if me not in far:
-        return None
-    for a in range(4):
-        nb = move(me, a, n)
-        if far.get(nb) == far[me] - 1:
-            return a
+        return []
+    return [a for a in range(4) if far.get(move(me, a, n)) == far[me] - 1]
+
+
+class Queued:
+    """A cell in the thesis search's heap, ordered by priority and nothing else."""
+
+    def __init__(self, priority, steps, cell, first):
+        self.priority, self.steps, self.cell, self.first = priority, steps, cell, first
+
+    def __lt__(self, other):
+        return self.priority < other.priority
+
+
+def thesis_astar(me, dest, blocked, n, tested=None):
+    """SPEC.md §2's A* of the thesis code: the first move or None.
+
+    The start's open neighbours are queued with priority 1 + distance to the
+    destination; every later cell with steps + distance from the *start*. Ties
+    fall as Python's heapq leaves them (neighbours in SCAN order, the first
+    queue heapified). ``tested`` collects every cell checked for an obstacle.
+    """
+    def open_cell(c):
+        if tested is not None:
+            tested.add(c)
+        return c == dest or (c != me and c not in blocked)
+
+    heap = [Queued(1 + dist(move(me, a, n), dest, n), 1, move(me, a, n), a) for a in SCAN if open_cell(move(me, a, n))]
+    heapq.heapify(heap)
+    done = {me}
+    while heap:
+        node = heapq.heappop(heap)
+        if node.cell in done:
+            continue
+        done.add(node.cell)
+        if node.cell == dest:
+            return node.first
+        for a in SCAN:
+            c = move(node.cell, a, n)
+            if open_cell(c):
+                heapq.heappush(heap, Queued(node.steps + 1 + dist(me, c, n), node.steps + 1, c, node.first))
     return None
 
 
+def thesis_stand_in(me, prey, dest, mates, blocked, n, cell_order=SCAN):
+    """The batched rule that stands in for ``thesis_astar`` (adhoc_torchrl/thesis_path.py):
+    the search around the prey alone where none of ``mates`` is on a cell it
+    tested; else that step if it starts a shortest path, else the first shortest
+    step in ``cell_order``."""
+    tested = set()
+    prefer = thesis_astar(me, dest, {prey}, n, tested)
+    if prefer is not None and not any(m in tested for m in mates):
+        return prefer
+    steps = shortest_steps(me, dest, blocked, n)
+    if prefer in steps:
+        return prefer
+    return next((a for a in cell_order if a in steps), None)
+
+
+def aware_action(state, i, n, rng, dest=None, cell_order=SCAN, held_destination="approach", path="thesis"):
+    """Action of aware predator i; None where the rule falls back to random. ``path``:
+    ``thesis`` (the thesis code's A*), ``stand_in`` (the batched team's rule for
+    it) or ``shortest`` (ties in action order)."""
+    me, prey = state[1 + i], state[0]
+    dest = (dest or aware_destinations(state, n, cell_order))[i]
+    if me == dest:
+        return toward_adjacent(me, prey, n)
+    blocked = set(state) - {me}
+    if held_destination == "approach":
+        blocked.discard(dest)
+    elif dest in blocked:
+        return None
+    if path == "thesis":
+        return thesis_astar(me, dest, blocked, n)
+    if path == "stand_in":
+        mates = [p for j, p in enumerate(state[1:]) if j != i and p in blocked]
+        return thesis_stand_in(me, prey, dest, mates, blocked, n, cell_order)
+    steps = shortest_steps(me, dest, blocked, n)
+    return steps[0] if steps else None
+
+
 def team_actions(team, state, n, rng):
-    """All four predators' actions, random where the rule says so."""
+    """All four predators' actions (default options), random where the rule says so."""
     dest = aware_destinations(state, n) if team == "aware" else None
     out = []
     for i in range(4):

@@ -159,17 +159,17 @@ def test_categorical_prey_moves_uniformly_where_nothing_blocks_it():
     positions, joint = positions[clear], joint[clear]
     assert clear.sum() > 500
     probs = learner.world_model.displacement_probs(positions, joint)[:, 0]  # [m, 5 classes]
-    uniform = torch.tensor([0.25, 0.25, 0.25, 0.25, 0.0])
-    # a point mass on one move (what a deterministic model says) is 0.75 away
+    uniform = torch.full((5,), 0.2)  # the prey's five moves, stay included (the default)
+    # a point mass on one move (what a deterministic model says) is 0.8 away; measured 0.10-0.12
     assert (0.5 * (probs - uniform).abs().sum(-1)).mean() < 0.25
     samples, _ = learner.world_model.sample_next(positions, joint, torch.Generator().manual_seed(0))
     step = (samples[:, 0] - positions[:, 0]).remainder(10)  # [m, 2]
     code = step[:, 0] * 10 + step[:, 1]  # up (0, 1), down (0, 9), left (9, 0), right (1, 0), stay (0, 0)
     shares = torch.bincount(code, minlength=91)[[1, 9, 90, 10, 0]] / clear.sum()
-    # ~10% of the data's prey moves are blocked stays (greedy teammates crowd it), which a
-    # model of absolute cells partly learns as a base rate: over seeds 3-5 the four moves
-    # measured 0.16-0.30 and "stay" 0.08-0.15; a wrong rule (a point mass, a lost move) is far off
-    assert ((shares[:4] - 0.25).abs() < 0.1).all() and shares[4] < 0.2, shares
+    # blocked moves (greedy teammates crowd the prey) are stays too, which a model of
+    # absolute cells partly learns as a base rate: over seeds 3-5 the four moves measured
+    # 0.12-0.22 and "stay" 0.24-0.28; a wrong rule (a point mass, a lost move) is far off
+    assert ((shares[:4] - 0.2).abs() < 0.1).all() and 0.15 < shares[4] < 0.35, shares
 
 
 def test_greedy_teammates_learned_on_5x5_after_a_few_dozen_episodes():

@@ -16,7 +16,7 @@ def crowded_states(size, generator, batch=3000):
 
 def reference_first_steps(world, destinations, size):
     dest = {i: tuple(d) for i, d in enumerate(destinations)}
-    return [ref.aware_action(world, i, size, None, dest) for i in range(4)]
+    return [ref.aware_action(world, i, size, None, dest, held_destination="random", path="shortest") for i in range(4)]
 
 
 @pytest.mark.parametrize("size", [3, 4, 5, 6, 7, 10, 20])
