@@ -13,9 +13,9 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from adhoc_torchrl.agents import AGENTS
-from adhoc_torchrl.config import ConfigError, check_group_overrides, quote_group_values, validate
-from adhoc_torchrl.teams import TEAMS
+from adhoc_torchrl.agents.registry import AGENTS
+from adhoc_torchrl.experiment.config import ConfigError, check_group_overrides, quote_group_values, validate
+from adhoc_torchrl.envs.teams import TEAMS
 
 CONF_DIR = Path(__file__).resolve().parent / "conf"
 
@@ -26,8 +26,8 @@ def main(cfg: DictConfig) -> None:
         validate(cfg, AGENTS, TEAMS)
     except ConfigError as error:
         sys.exit(f"error: {error}")
-    from adhoc_torchrl.checkpoint import CheckpointError
-    from adhoc_torchrl.protocol import run  # after validation: nothing is built for a bad config
+    from adhoc_torchrl.experiment.checkpoint import CheckpointError
+    from adhoc_torchrl.experiment.protocol import run  # after validation: nothing is built for a bad config
 
     hydra_cfg = HydraConfig.get()
     run_dir = Path(hydra_cfg.runtime.output_dir)

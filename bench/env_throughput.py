@@ -23,8 +23,9 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import reference as ref  # noqa: E402
 
-from adhoc_torchrl.teams import TEAMS  # noqa: E402
-from adhoc_torchrl.world import PursuitEnv, transition  # noqa: E402
+from adhoc_torchrl.envs.teams import TEAMS  # noqa: E402
+from adhoc_torchrl.envs.pursuit_env import PursuitEnv  # noqa: E402
+from adhoc_torchrl.envs.rules import transition  # noqa: E402
 
 
 def rate(step, seconds: float, per_call: int) -> float:

@@ -33,12 +33,13 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from sequential_uct import sequential_uct  # noqa: E402
 
-from adhoc_torchrl.learner import LearnerConfig, OnlineLearner, random_play  # noqa: E402
-from adhoc_torchrl.mcts_policy import MCTSPolicy  # noqa: E402
-from adhoc_torchrl.search import SearchConfig, uct_search  # noqa: E402
-from adhoc_torchrl.simulator import learned_simulator, plastic_simulator  # noqa: E402
-from adhoc_torchrl.teams import greedy  # noqa: E402
-from adhoc_torchrl.world import sample_start_positions, transition  # noqa: E402
+from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner  # noqa: E402
+from play import random_play  # noqa: E402
+from adhoc_torchrl.planning.policy import MCTSPolicy  # noqa: E402
+from adhoc_torchrl.planning.search import SearchConfig, uct_search  # noqa: E402
+from adhoc_torchrl.planning.simulators import learned_simulator, plastic_simulator  # noqa: E402
+from adhoc_torchrl.envs.teams import greedy  # noqa: E402
+from adhoc_torchrl.envs.rules import sample_start_positions, transition  # noqa: E402
 
 
 class Counted:

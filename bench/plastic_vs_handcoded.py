@@ -14,8 +14,8 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from adhoc_torchrl.config import compose_config
-from adhoc_torchrl.protocol import Experiment
+from adhoc_torchrl.experiment.config import compose_config
+from adhoc_torchrl.experiment.protocol import Experiment
 
 
 def main() -> None:

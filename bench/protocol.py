@@ -18,8 +18,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from adhoc_torchrl.config import compose_config
-from adhoc_torchrl.protocol import Experiment
+from adhoc_torchrl.experiment.config import compose_config
+from adhoc_torchrl.experiment.protocol import Experiment
 
 TRAIN_EPISODES, EVALUATIONS, EVAL_EPISODES = 200, 3, 100
 

@@ -24,10 +24,10 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import reference as ref  # noqa: E402
 
-from adhoc_torchrl.config import compose_config, team_options  # noqa: E402
-from adhoc_torchrl.protocol import Experiment  # noqa: E402
-from adhoc_torchrl.teams import make_team  # noqa: E402
-from adhoc_torchrl.world import captured, sample_start_positions, transition  # noqa: E402
+from adhoc_torchrl.experiment.config import compose_config, team_options  # noqa: E402
+from adhoc_torchrl.experiment.protocol import Experiment  # noqa: E402
+from adhoc_torchrl.envs.teams import make_team  # noqa: E402
+from adhoc_torchrl.envs.rules import captured, sample_start_positions, transition  # noqa: E402
 
 
 def visited_states(team, size: int, starts: int, steps: int, generator: torch.Generator) -> torch.Tensor:

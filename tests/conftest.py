@@ -4,7 +4,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from adhoc_torchrl.config import compose_config  # noqa: F401  (tests import it from here)
+from adhoc_torchrl.experiment.config import compose_config  # noqa: F401  (tests import it from here)
 
 # tests/reference.py, the pure-Python oracle, is imported as `reference`.
 sys.path.insert(0, str(Path(__file__).resolve().parent))

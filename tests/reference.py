@@ -177,7 +177,7 @@ def thesis_astar(me, dest, blocked, n, tested=None):
 
 
 def thesis_stand_in(me, prey, dest, mates, blocked, n, cell_order=SCAN):
-    """The batched rule that stands in for ``thesis_astar`` (adhoc_torchrl/thesis_path.py):
+    """The batched rule that stands in for ``thesis_astar`` (adhoc_torchrl/envs/thesis_path.py):
     the search around the prey alone where none of ``mates`` is on a cell it
     tested; else that step if it starts a shortest path, else the first shortest
     step in ``cell_order``."""

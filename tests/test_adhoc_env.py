@@ -2,9 +2,9 @@ import pytest
 import torch
 from torchrl.envs.utils import check_env_specs
 
-from adhoc_torchrl.adhoc_env import AdHocEnv
-from adhoc_torchrl.teams import aware, greedy
-from adhoc_torchrl.world import transition
+from adhoc_torchrl.envs.adhoc_env import AdHocEnv
+from adhoc_torchrl.envs.teams import aware, greedy
+from adhoc_torchrl.envs.rules import transition
 
 
 @pytest.mark.parametrize("team", ["greedy", "aware"])

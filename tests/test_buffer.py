@@ -1,10 +1,10 @@
 import pytest
 import torch
 
-from adhoc_torchrl.buffer import TRANSITION_KEYS, make_transition_buffer, rollout_transitions
-from adhoc_torchrl.learner import random_play
-from adhoc_torchrl.losses import CategoricalWorldModelLoss, MSEWorldModelLoss, TeammateLoss
-from adhoc_torchrl.models import CategoricalWorldModel, TeammateModel, WorldModel
+from adhoc_torchrl.learning.buffer import TRANSITION_KEYS, make_transition_buffer, rollout_transitions
+from play import random_play
+from adhoc_torchrl.learning.losses import CategoricalWorldModelLoss, MSEWorldModelLoss, TeammateLoss
+from adhoc_torchrl.learning.models import CategoricalWorldModel, TeammateModel, WorldModel
 
 
 @pytest.fixture(scope="module")

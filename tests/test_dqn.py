@@ -5,12 +5,12 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from adhoc_torchrl.agents import AGENTS
-from adhoc_torchrl.config import ConfigError, validate
-from adhoc_torchrl.dqn import DQNAgent
-from adhoc_torchrl.evaluation import evaluation_start_states
-from adhoc_torchrl.protocol import CHECKPOINT, Experiment, run
-from adhoc_torchrl.teams import TEAMS
+from adhoc_torchrl.agents.registry import AGENTS
+from adhoc_torchrl.experiment.config import ConfigError, validate
+from adhoc_torchrl.agents.dqn import DQNAgent
+from adhoc_torchrl.experiment.evaluation import evaluation_start_states
+from adhoc_torchrl.experiment.protocol import CHECKPOINT, Experiment, run
+from adhoc_torchrl.envs.teams import TEAMS
 from conftest import compose_config
 from test_train_cli import train
 

@@ -1,8 +1,8 @@
 import torch
 
-from adhoc_torchrl.adhoc_env import AdHocEnv
-from adhoc_torchrl.agents import HandCodedPolicy, RandomPolicy
-from adhoc_torchrl.evaluation import evaluation_start_states, play_episodes, summarize
+from adhoc_torchrl.envs.adhoc_env import AdHocEnv
+from adhoc_torchrl.agents.registry import HandCodedPolicy, RandomPolicy
+from adhoc_torchrl.experiment.evaluation import evaluation_start_states, play_episodes, summarize
 
 
 def test_start_states_depend_on_their_seed_alone():

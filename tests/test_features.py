@@ -2,7 +2,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from adhoc_torchrl.features import (
+from adhoc_torchrl.learning.features import (
     capture_features,
     displacement_class,
     joint_action_one_hot,
@@ -10,7 +10,7 @@ from adhoc_torchrl.features import (
     state_features,
     teammate_features,
 )
-from adhoc_torchrl.world import sample_start_positions
+from adhoc_torchrl.envs.rules import sample_start_positions
 
 
 def state(*cells):

@@ -3,8 +3,9 @@ import math
 import pytest
 import torch
 
-from adhoc_torchrl.buffer import rollout_transitions
-from adhoc_torchrl.learner import LearnerConfig, OnlineLearner, random_play
+from adhoc_torchrl.learning.buffer import rollout_transitions
+from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
+from play import random_play
 
 
 @pytest.fixture(scope="module")

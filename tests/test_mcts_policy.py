@@ -3,15 +3,15 @@ import torch
 from tensordict import TensorDict
 
 from adhoc_torchrl import AdHocEnv
-from adhoc_torchrl.mcts_policy import MCTSPolicy
-from adhoc_torchrl.simulator import (
+from adhoc_torchrl.planning.policy import MCTSPolicy
+from adhoc_torchrl.planning.simulators import (
     PursuitSimulator,
     learned_simulator,
     plastic_nn_simulator,
     plastic_simulator,
 )
-from adhoc_torchrl.teams import greedy
-from adhoc_torchrl.world import captured, sample_start_positions, transition
+from adhoc_torchrl.envs.teams import greedy
+from adhoc_torchrl.envs.rules import captured, sample_start_positions, transition
 
 
 def _gen(seed: int) -> torch.Generator:

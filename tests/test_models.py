@@ -1,17 +1,18 @@
 import pytest
 import torch
 
-from adhoc_torchrl.buffer import rollout_transitions
-from adhoc_torchrl.learner import LearnerConfig, OnlineLearner, random_play
-from adhoc_torchrl.models import (
+from adhoc_torchrl.learning.buffer import rollout_transitions
+from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
+from play import random_play
+from adhoc_torchrl.learning.models import (
     TeammateModel,
     WorldModel,
     clashes,
     make_world_model,
     resolve_conflicts,
 )
-from adhoc_torchrl.torus import deltas, manhattan, torus_tables
-from adhoc_torchrl.world import sample_start_positions
+from adhoc_torchrl.envs.torus import deltas, manhattan, torus_tables
+from adhoc_torchrl.envs.rules import sample_start_positions
 
 torch.set_num_threads(1)
 

@@ -2,8 +2,8 @@ import pytest
 import torch
 
 import reference as ref
-from adhoc_torchrl.paths import breadth_first_step, certified_first_step, first_step_on_shortest_path
-from adhoc_torchrl.world import sample_start_positions
+from adhoc_torchrl.envs.paths import breadth_first_step, certified_first_step, first_step_on_shortest_path
+from adhoc_torchrl.envs.rules import sample_start_positions
 
 
 def crowded_states(size, generator, batch=3000):

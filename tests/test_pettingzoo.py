@@ -2,7 +2,7 @@ import torch
 from pettingzoo.test import parallel_api_test
 from torchrl.envs.libs.pettingzoo import PettingZooWrapper
 
-from adhoc_torchrl.pettingzoo_env import PursuitParallelEnv
+from adhoc_torchrl.envs.pettingzoo_env import PursuitParallelEnv
 
 
 def test_parallel_api():

@@ -1,8 +1,8 @@
 import pytest
 
-from adhoc_torchrl.adhoc_env import AdHocEnv
-from adhoc_torchrl.agents import make_agent
-from adhoc_torchrl.mcts_policy import MCTSPolicy
+from adhoc_torchrl.envs.adhoc_env import AdHocEnv
+from adhoc_torchrl.agents.registry import make_agent
+from adhoc_torchrl.planning.policy import MCTSPolicy
 from conftest import compose_config
 
 

@@ -3,8 +3,8 @@ import json
 import pytest
 import torch
 
-from adhoc_torchrl.checkpoint import CheckpointError
-from adhoc_torchrl.protocol import CHECKPOINT, Experiment, run
+from adhoc_torchrl.experiment.checkpoint import CheckpointError
+from adhoc_torchrl.experiment.protocol import CHECKPOINT, Experiment, run
 from conftest import compose_config
 
 

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from adhoc_torchrl.config import compose_config
-from adhoc_torchrl.protocol import run
+from adhoc_torchrl.experiment.config import compose_config
+from adhoc_torchrl.experiment.protocol import run
 
 RECORDED = Path(__file__).with_name("recorded_scores.json")
 SMALL = ("world='5'", "eval.episodes=8", "planner.playouts=16", "world.max_steps=40",

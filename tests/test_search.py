@@ -7,10 +7,10 @@ from hypothesis import strategies as st
 from mdps import BACK, FORWARD, SAFE, gamble, race
 from sequential_uct import Node, sequential_uct
 
-from adhoc_torchrl.search import SearchConfig, uct_search, uct_select
-from adhoc_torchrl.simulator import plastic_simulator
-from adhoc_torchrl.teams import greedy
-from adhoc_torchrl.world import sample_start_positions
+from adhoc_torchrl.planning.search import SearchConfig, uct_search, uct_select
+from adhoc_torchrl.planning.simulators import plastic_simulator
+from adhoc_torchrl.envs.teams import greedy
+from adhoc_torchrl.envs.rules import sample_start_positions
 
 
 def _gen(seed: int) -> torch.Generator:

@@ -2,9 +2,9 @@ import pytest
 import torch
 
 import reference as ref
-from adhoc_torchrl.teams import aware, greedy, make_team
-from adhoc_torchrl.torus import ACTION_NAMES, DOWN, LEFT, RIGHT, UP
-from adhoc_torchrl.world import sample_start_positions, transition
+from adhoc_torchrl.envs.teams import aware, greedy, make_team
+from adhoc_torchrl.envs.torus import ACTION_NAMES, DOWN, LEFT, RIGHT, UP
+from adhoc_torchrl.envs.rules import sample_start_positions, transition
 
 ACTION_ORDER = ["up", "down", "left", "right"]
 

@@ -1,7 +1,7 @@
 import pytest
 import torch
 
-from adhoc_torchrl.torus import DELTAS, manhattan, signed_offset, torus_tables
+from adhoc_torchrl.envs.torus import DELTAS, manhattan, signed_offset, torus_tables
 
 
 @pytest.mark.parametrize("size", [3, 4, 7, 20])

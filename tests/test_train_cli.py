@@ -77,7 +77,7 @@ def test_parallel_launcher_sweep_and_its_report(tmp_path):
     assert result.returncode == 0, result.stderr
     sweep = tmp_path / "sweep"
     assert sorted(p.name for p in sweep.iterdir() if p.is_dir()) == ["0_handcoded_greedy_5", "1_random_greedy_5"]
-    from adhoc_torchrl.report import main as report
+    from adhoc_torchrl.experiment.report import main as report
 
     assert report([str(sweep), "--out", str(tmp_path / "report")]) == 0
     rows = (tmp_path / "report" / "report.csv").read_text().strip().splitlines()
@@ -89,7 +89,7 @@ def test_parallel_launcher_sweep_and_its_report(tmp_path):
 
 
 def test_report_on_a_directory_without_results_is_one_line(tmp_path, capsys):
-    from adhoc_torchrl.report import main as report
+    from adhoc_torchrl.experiment.report import main as report
 
     assert report([str(tmp_path)]) == 2
     assert capsys.readouterr().err.strip() == f"error: no results.json under {tmp_path}"

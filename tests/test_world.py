@@ -7,7 +7,8 @@ from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
 import reference as ref
-from adhoc_torchrl.world import PursuitEnv, apply_moves, captured, sample_start_positions, transition
+from adhoc_torchrl.envs.pursuit_env import PursuitEnv
+from adhoc_torchrl.envs.rules import apply_moves, captured, sample_start_positions, transition
 
 
 def as_lists(positions):

@@ -8,7 +8,8 @@ from scipy import stats
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModuleBase
 
-from adhoc_torchrl.world import PursuitEnv, check_size, sample_start_positions
+from adhoc_torchrl.envs.pursuit_env import PursuitEnv
+from adhoc_torchrl.envs.rules import check_size, sample_start_positions
 
 
 def evaluation_start_states(count: int, size: int, seed: int) -> torch.Tensor:

@@ -10,63 +10,27 @@ uninterrupted one gives.
 from __future__ import annotations
 
 import hashlib
-import json
-import os
 import signal
 import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, BinaryIO, Callable, Iterator
+from typing import Any, Iterator
 
 import torch
 from omegaconf import DictConfig, OmegaConf
 from torchrl.record.loggers.tensorboard import TensorboardLogger
 from tqdm import tqdm
 
-from adhoc_torchrl.adhoc_env import AdHocEnv
-from adhoc_torchrl.agents import AdHocAgent, make_agent
-from adhoc_torchrl.checkpoint import CheckpointError
-from adhoc_torchrl.config import team_options
-from adhoc_torchrl.evaluation import evaluation_start_states, play_episodes, summarize
-
-CHECKPOINT = "checkpoint.pt"
-RUN_FORMAT = "adhoc_torchrl.run"
-
-
-def write_atomic(path: Path, write: Callable[[BinaryIO], None]) -> None:
-    """Write through a temporary file, flushed to disk, then rename: a reader (or a
-    resumed run) never sees half a file."""
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with open(tmp, "wb") as f:
-        write(f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def write_json_atomic(path: Path, payload: dict) -> None:
-    write_atomic(path, lambda f: f.write(json.dumps(payload, indent=2).encode()))
-
-
-def save_atomic(path: Path, payload: dict) -> None:
-    write_atomic(path, lambda f: torch.save(payload, f))
-
-
-def flat_hparams(config: dict) -> dict[str, float | int | str | bool]:
-    """The resolved config as the flat scalar dict TensorBoard's HParams tab takes."""
-    flat: dict = {}
-
-    def walk(node: dict, prefix: str) -> None:
-        for key, value in node.items():
-            if isinstance(value, dict):
-                walk(value, f"{prefix}{key}.")
-            else:
-                flat[f"{prefix}{key}"] = value if isinstance(value, (int, float, str, bool)) else str(value)
-
-    walk(config, "")
-    return flat
-
+from adhoc_torchrl.agents.base import AdHocAgent
+from adhoc_torchrl.agents.registry import make_agent
+from adhoc_torchrl.envs.adhoc_env import AdHocEnv
+from adhoc_torchrl.experiment.checkpoint import (
+    CHECKPOINT, RUN_FORMAT, flat_config, load_run_checkpoint, save_atomic, write_json_atomic,
+)
+from adhoc_torchrl.experiment.config import team_options
+from adhoc_torchrl.experiment.evaluation import evaluation_start_states, play_episodes, summarize
+from adhoc_torchrl.seeding import evaluation_seed, stream_seed
 
 def make_env(cfg: DictConfig, batch_size: int) -> AdHocEnv:
     return AdHocEnv(
@@ -77,13 +41,8 @@ def make_env(cfg: DictConfig, batch_size: int) -> AdHocEnv:
         max_steps=cfg.world.max_steps,
         prey_can_stay=cfg.world.prey_can_stay,
         device=cfg.device,
-        seed=cfg.seed,
+        seed=stream_seed(cfg.seed, "env"),
     )
-
-
-def evaluation_seed(seed: int, after_episodes: int) -> int:
-    """The evaluation env's stream: fixed by the run seed and the checkpoint alone."""
-    return (int(seed) * 7919 + int(after_episodes)) % (2**63)
 
 
 @contextmanager
@@ -113,7 +72,7 @@ class Experiment:
         self.config = OmegaConf.to_container(cfg, resolve=True)
         self.progress = sys.stderr.isatty() if progress is None else progress
         torch.set_num_threads(int(cfg.threads))
-        torch.manual_seed(cfg.seed)
+        torch.manual_seed(stream_seed(cfg.seed, "torch_global"))
         self.env = make_env(cfg, 1)
         self.agent: AdHocAgent = make_agent(cfg, self.env)
         self.eval_env = make_env(cfg, cfg.eval.episodes)
@@ -137,20 +96,7 @@ class Experiment:
         }
 
     def resume(self, path: Path) -> None:
-        try:
-            state = torch.load(path, map_location="cpu", weights_only=False)
-        except Exception as error:  # damaged files raise several types
-            reason = str(error).splitlines()[0] if str(error) else type(error).__name__
-            raise CheckpointError(f"checkpoint {path} is corrupt or truncated: {reason}") from None
-        if not isinstance(state, dict) or state.get("format") != RUN_FORMAT:
-            raise CheckpointError(f"checkpoint {path} is not a run checkpoint of this project")
-        saved, here = flat_hparams(state["config"]), flat_hparams(self.config)
-        differ = sorted(k for k in saved.keys() | here.keys() if saved.get(k) != here.get(k))
-        if differ:
-            key = differ[0]
-            raise CheckpointError(
-                f"checkpoint {path} belongs to another config: {key}={saved.get(key)!r} there, {here.get(key)!r} here"
-            )
+        state = load_run_checkpoint(path, self.config)
         self.agent.load_state_dict(state["agent"])
         self.env.rng.set_state(state["env_rng"])
         torch.set_rng_state(state["torch_rng"])
@@ -223,7 +169,7 @@ class Experiment:
         write_json_atomic(self.run_dir / "results.json", results)
         if self.logger is not None:
             final = {f"final/mean_after_{e['after_episodes']}": e["mean"] for e in self.evaluations}
-            self.logger.experiment.add_hparams(flat_hparams(self.config), final, run_name=".")
+            self.logger.experiment.add_hparams(flat_config(self.config), final, run_name=".")
             self.logger.experiment.flush()
         return results
 

@@ -7,13 +7,13 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from adhoc_torchrl.learner import LearnerConfig
-from adhoc_torchrl.search import SearchConfig
-from adhoc_torchrl.teams import make_team
-from adhoc_torchrl.world import MIN_SIZE
+from adhoc_torchrl.learning.learner import LearnerConfig
+from adhoc_torchrl.planning.search import SearchConfig
+from adhoc_torchrl.envs.teams import make_team
+from adhoc_torchrl.envs.rules import MIN_SIZE
 
 GROUPS = ("agent", "team", "world")
-CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 
 
 class ConfigError(ValueError):

@@ -36,11 +36,12 @@ from torchrl.modules import MLP, EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 from torchrl.objectives.utils import ValueEstimators
 
-from adhoc_torchrl.adhoc_env import AdHocEnv
-from adhoc_torchrl.buffer import rollout_transitions
-from adhoc_torchrl.config import ConfigError, check_dqn
-from adhoc_torchrl.features import TEAMMATE_FEATURES, predator_features
-from adhoc_torchrl.torus import NUM_MOVES
+from adhoc_torchrl.envs.adhoc_env import AdHocEnv
+from adhoc_torchrl.learning.buffer import rollout_transitions
+from adhoc_torchrl.experiment.config import ConfigError, check_dqn
+from adhoc_torchrl.learning.features import TEAMMATE_FEATURES, predator_features
+from adhoc_torchrl.envs.torus import NUM_MOVES
+from adhoc_torchrl.seeding import stream
 
 # What the buffer keeps of a transition: all DQNLoss reads.
 DQN_KEYS = ("positions", "action", ("next", "positions"), ("next", "reward"), ("next", "terminated"), ("next", "done"))
@@ -215,5 +216,5 @@ def build_dqn(cfg, env: AdHocEnv) -> DQNAgent:
     """The ``agent=dqn`` builder: network weights from torch's global RNG (seeded by
     the protocol), buffer sampling from a generator split from the run seed."""
     config = DQNConfig.from_cfg(cfg.agent)
-    generator = torch.Generator(device=env.device).manual_seed(int(cfg.seed) * 1_000_003 + 29)
+    generator = stream(cfg.seed, "dqn_buffer", env.device)
     return DQNAgent(env.size, config, generator, env.device)

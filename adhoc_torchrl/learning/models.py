@@ -20,7 +20,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
-from adhoc_torchrl.features import (
+from adhoc_torchrl.learning.features import (
     CAPTURE_FEATURES,
     DISPLACEMENTS,
     JOINT_ACTION_FEATURES,
@@ -32,8 +32,8 @@ from adhoc_torchrl.features import (
     state_features,
     teammate_features,
 )
-from adhoc_torchrl.torus import NUM_MOVES, torus_tables
-from adhoc_torchrl.world import NUM_ENTITIES, NUM_PREDATORS, check_size
+from adhoc_torchrl.envs.torus import NUM_MOVES, torus_tables
+from adhoc_torchrl.envs.rules import NUM_ENTITIES, NUM_PREDATORS, check_size
 
 
 def mlp(inputs: int, outputs: int, hidden: int) -> nn.Sequential:

@@ -7,7 +7,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDictBase
 
-from adhoc_torchrl.models import CategoricalWorldModel, TeammateModel, WorldModel
+from adhoc_torchrl.learning.models import CategoricalWorldModel, TeammateModel, WorldModel
 
 
 @torch.no_grad()

@@ -13,8 +13,8 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
-from adhoc_torchrl.features import displacement, displacement_class
-from adhoc_torchrl.models import CategoricalWorldModel, TeammateModel, WorldModel
+from adhoc_torchrl.learning.features import displacement, displacement_class
+from adhoc_torchrl.learning.models import CategoricalWorldModel, TeammateModel, WorldModel
 
 
 class TeammateLoss(LossModule):

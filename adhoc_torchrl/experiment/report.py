@@ -1,6 +1,6 @@
 """Turn a multirun directory into the thesis's table and bar charts.
 
-    python -m adhoc_torchrl.report outputs/multirun/2026-12-13/10-00-00 [--out DIR]
+    python -m adhoc_torchrl.experiment.report outputs/multirun/2026-12-13/10-00-00 [--out DIR]
 
 Reads every ``results.json`` below the directory and writes ``report.md`` and
 ``report.csv`` (agent x team x world x checkpoint: mean steps to capture, 90%
@@ -105,7 +105,7 @@ def charts(rows: list[dict], out: Path) -> list[Path]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m adhoc_torchrl.report", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m adhoc_torchrl.experiment.report", description=__doc__.splitlines()[0])
     parser.add_argument("multirun", type=Path, help="a multirun (or any) directory holding results.json files")
     parser.add_argument("--out", type=Path, default=None, help="where to write (default: the multirun directory)")
     args = parser.parse_args(argv)

@@ -16,10 +16,10 @@ from typing import Callable, Sequence
 
 import torch
 
-from adhoc_torchrl.torus import ACTION_NAMES, DOWN, LEFT, NUM_MOVES, RIGHT, STAY, UP, TorusTables, torus_tables
-from adhoc_torchrl.paths import first_step_ids
-from adhoc_torchrl.thesis_path import NEIGHBOUR_ORDER, thesis_path_table
-from adhoc_torchrl.world import NUM_PREDATORS, PREY
+from adhoc_torchrl.envs.torus import ACTION_NAMES, DOWN, LEFT, NUM_MOVES, RIGHT, STAY, UP, TorusTables, torus_tables
+from adhoc_torchrl.envs.paths import first_step_ids
+from adhoc_torchrl.envs.thesis_path import NEIGHBOUR_ORDER, thesis_path_table
+from adhoc_torchrl.envs.rules import NUM_PREDATORS, PREY
 
 # The move that undoes each move, and each axis's step the positive / negative way (x, y).
 OPPOSITE = torch.tensor([DOWN, UP, RIGHT, LEFT, STAY])  # index 4 (not next to the prey): stay

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import torch
 
-from adhoc_torchrl.torus import NUM_MOVES, TorusTables, torus_tables
-from adhoc_torchrl.world import PREY
+from adhoc_torchrl.envs.torus import NUM_MOVES, TorusTables, torus_tables
+from adhoc_torchrl.envs.rules import PREY
 
 
 def certified_first_step(

@@ -43,7 +43,7 @@ from typing import Callable
 
 import torch
 
-from adhoc_torchrl.simulator import Simulator
+from adhoc_torchrl.planning.simulators import Simulator
 
 
 RolloutPolicy = Callable[[torch.Tensor, "torch.Generator | None"], torch.Tensor]

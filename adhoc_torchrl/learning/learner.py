@@ -6,21 +6,18 @@ or over that episode alone (``data="episode"``, the thesis text's variant).
 """
 from __future__ import annotations
 
-import os
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Iterator
 
 import torch
 from tensordict import TensorDictBase
 
-from adhoc_torchrl.adhoc_env import AdHocEnv
-from adhoc_torchrl.buffer import make_transition_buffer, rollout_transitions
-from adhoc_torchrl.checkpoint import load_checkpoint, save_checkpoint
-from adhoc_torchrl.losses import TeammateLoss, make_world_model_loss
-from adhoc_torchrl.model_metrics import model_metrics
-from adhoc_torchrl.models import TeammateModel, make_world_model
-from adhoc_torchrl.torus import NUM_MOVES
-from adhoc_torchrl.world import check_size
+from adhoc_torchrl.learning.buffer import make_transition_buffer, rollout_transitions
+from adhoc_torchrl.learning.losses import TeammateLoss, make_world_model_loss
+from adhoc_torchrl.learning.metrics import model_metrics
+from adhoc_torchrl.learning.models import TeammateModel, make_world_model
+from adhoc_torchrl.envs.rules import check_size
+from adhoc_torchrl.seeding import stream, stream_seed
 
 DATA_CHOICES = ("buffer", "episode")
 
@@ -50,21 +47,22 @@ class OnlineLearner:
 
     The two models share no parameters, so one Adam on the summed losses is
     the same as one Adam each. Everything random (initial weights, batch
-    order) comes from ``seed``; the global RNG is left as it was.
+    order) comes from the run seed's ``learner_weights`` and ``learner_batches``
+    streams; the global RNG is left as it was.
     """
 
     def __init__(self, size: int, config: LearnerConfig | None = None, seed: int = 0):
         self.size = check_size(size)
         self.config = config or LearnerConfig()
         with torch.random.fork_rng(devices=[]):
-            torch.manual_seed(seed)
+            torch.manual_seed(stream_seed(seed, "learner_weights"))
             self.teammate_model = TeammateModel(size, self.config.hidden)
             self.world_model = make_world_model(self.config.world_model, size, self.config.hidden)
         self.teammate_loss = TeammateLoss(self.teammate_model)
         self.world_loss = make_world_model_loss(self.world_model, self.config.capture_weight)
         params = [*self.teammate_model.parameters(), *self.world_model.parameters()]
         self.optimizer = torch.optim.Adam(params, lr=self.config.lr)
-        self.generator = torch.Generator().manual_seed(seed)
+        self.generator = stream(seed, "learner_batches")
         self.buffer = make_transition_buffer(self.config.capacity, self.config.batch_size, self.generator)
         self.episodes = 0
 
@@ -128,36 +126,3 @@ class OnlineLearner:
             self.buffer.extend(state["transitions"])
         self.generator.set_state(state["generator"])
         self.episodes = int(state["episodes"])
-
-    def save(self, path: str | os.PathLike) -> None:
-        """Checkpoint both models, the optimiser and the learner's settings."""
-        save_checkpoint(
-            path,
-            {"teammate_model": self.teammate_model, "world_model": self.world_model},
-            self.optimizer,
-            extra={"config": asdict(self.config), "episodes": self.episodes},
-        )
-
-    def load(self, path: str | os.PathLike) -> None:
-        """Restore models and optimiser saved by ``save`` (the buffer is not saved)."""
-        extra = load_checkpoint(
-            path, {"teammate_model": self.teammate_model, "world_model": self.world_model}, self.optimizer
-        )
-        self.episodes = int(extra.get("episodes", 0))
-
-
-def random_play(
-    team: str, size: int, episodes: int, seed: int, max_steps: int = 500, prey_can_stay: bool = True
-) -> TensorDictBase:
-    """``episodes`` episodes of a uniformly random ad hoc agent with ``team``: batch [episodes, T].
-
-    They run side by side in one batched env; each row is one episode (steps
-    after its end are dropped by ``rollout_transitions``). Seeded throughout.
-    """
-    env = AdHocEnv(team, size=size, batch_size=episodes, seed=seed, max_steps=max_steps, prey_can_stay=prey_can_stay)
-    generator = torch.Generator().manual_seed(seed)
-
-    def policy(tensordict: TensorDictBase) -> TensorDictBase:
-        return tensordict.set("action", torch.randint(NUM_MOVES, tensordict.batch_size, generator=generator))
-
-    return env.rollout(max_steps, policy, break_when_any_done=False)

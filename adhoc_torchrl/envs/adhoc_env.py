@@ -7,9 +7,10 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.data import Categorical
 
-from adhoc_torchrl.teams import TeamPolicy, make_team
-from adhoc_torchrl.torus import NUM_MOVES
-from adhoc_torchrl.world import NUM_PREDATORS, PursuitEnv
+from adhoc_torchrl.envs.teams import TeamPolicy, make_team
+from adhoc_torchrl.envs.torus import NUM_MOVES
+from adhoc_torchrl.envs.pursuit_env import PursuitEnv
+from adhoc_torchrl.envs.rules import NUM_PREDATORS
 
 TEAMMATES = NUM_PREDATORS - 1
 

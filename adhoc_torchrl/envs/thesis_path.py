@@ -33,7 +33,7 @@ from functools import lru_cache
 
 import torch
 
-from adhoc_torchrl.torus import DELTAS, LEFT, RIGHT, UP, DOWN, NUM_MOVES
+from adhoc_torchrl.envs.torus import DELTAS, LEFT, RIGHT, UP, DOWN, NUM_MOVES
 
 # The order in which the thesis code lists a cell's neighbours (+x, -x, +y, -y).
 NEIGHBOUR_ORDER = (RIGHT, LEFT, UP, DOWN)

@@ -21,9 +21,9 @@ from typing import Callable, Protocol
 
 import torch
 
-from adhoc_torchrl.teams import TeamPolicy
-from adhoc_torchrl.torus import NUM_MOVES
-from adhoc_torchrl.world import check_size, transition
+from adhoc_torchrl.envs.teams import TeamPolicy
+from adhoc_torchrl.envs.torus import NUM_MOVES
+from adhoc_torchrl.envs.rules import check_size, transition
 
 TeammateSampler = Callable[[torch.Tensor, "torch.Generator | None"], torch.Tensor]
 Dynamics = Callable[[torch.Tensor, torch.Tensor, "torch.Generator | None"], tuple[torch.Tensor, torch.Tensor]]

@@ -14,8 +14,9 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from tensordict import TensorDict
 
-from adhoc_torchrl.torus import NUM_MOVES
-from adhoc_torchrl.world import NUM_ENTITIES, NUM_PREDATORS, PursuitEnv
+from adhoc_torchrl.envs.torus import NUM_MOVES
+from adhoc_torchrl.envs.pursuit_env import PursuitEnv
+from adhoc_torchrl.envs.rules import NUM_ENTITIES, NUM_PREDATORS
 
 
 class PursuitParallelEnv(ParallelEnv):

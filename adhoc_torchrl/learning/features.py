@@ -9,8 +9,8 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from adhoc_torchrl.torus import NUM_MOVES, deltas, signed_offset
-from adhoc_torchrl.world import NUM_ENTITIES, NUM_PREDATORS, PREY
+from adhoc_torchrl.envs.torus import NUM_MOVES, deltas, signed_offset
+from adhoc_torchrl.envs.rules import NUM_ENTITIES, NUM_PREDATORS, PREY
 
 TEAMMATE_FEATURES = 8
 STATE_FEATURES = 2 * NUM_ENTITIES

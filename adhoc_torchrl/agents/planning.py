@@ -1,0 +1,72 @@
+"""The planning agents: UCT over the true rules and team (``plastic``), over the true
+rules and a learned teammate model (``plastic_nn``), or over learned world and
+teammate models (``mcts``, the thesis's agent)."""
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+
+from adhoc_torchrl.agents.base import AdHocAgent
+from adhoc_torchrl.envs.adhoc_env import AdHocEnv
+from adhoc_torchrl.learning.buffer import rollout_transitions
+from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
+from adhoc_torchrl.planning.policy import MCTSPolicy
+from adhoc_torchrl.planning.search import RolloutPolicy
+from adhoc_torchrl.seeding import stream
+from adhoc_torchrl.planning.simulators import Simulator, learned_simulator, plastic_nn_simulator, plastic_simulator, team_rollout
+
+
+class LearningAgent(AdHocAgent):
+    """A planner over models that ``learner`` updates after every training episode."""
+
+    learns = True
+
+    def __init__(self, policy: TensorDictModuleBase, generator: torch.Generator, learner: OnlineLearner, epsilon: float):
+        super().__init__(policy, generator, epsilon)
+        self.learner = learner
+
+    def learn(self, rollout: TensorDictBase) -> dict[str, float]:
+        """Score the models on the new episode before learning from it (held out), then learn."""
+        episode = rollout_transitions(rollout)
+        held_out = self.learner.evaluate(episode)
+        return {**{f"heldout/{k}": v for k, v in held_out.items()}, **self.learner.learn(episode)}
+
+    def state_dict(self) -> dict[str, Any]:
+        return {**super().state_dict(), "learner": self.learner.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        self.learner.load_state_dict(state["learner"])
+
+
+def planner(cfg, simulator: Simulator, generator: torch.Generator, team_rollout: RolloutPolicy) -> MCTSPolicy:
+    """``MCTSPolicy`` with the ``planner`` settings, on the agent's stream. ``planner.rollout``
+    picks the rollout moves: uniformly random (the thesis) or the team's way, as the
+    agent knows it (``team_rollout``)."""
+    settings = dict(cfg.planner)
+    rollout = settings.pop("rollout")
+    return MCTSPolicy(simulator, generator=generator, rollout_policy=team_rollout if rollout == "team" else None, **settings)
+
+
+def build_plastic(cfg, env: AdHocEnv) -> AdHocAgent:
+    generator = stream(cfg.seed, "agent", env.device)
+    simulator = plastic_simulator(env.team, env.size, env.prey_can_stay)
+    return AdHocAgent(planner(cfg, simulator, generator, team_rollout(env.team, env.size)), generator)
+
+
+def _learningplanner(cfg, env: AdHocEnv, simulator_of) -> LearningAgent:
+    generator = stream(cfg.seed, "agent", env.device)
+    learner = OnlineLearner(env.size, LearnerConfig(**cfg.learner), seed=int(cfg.seed))
+    policy = planner(cfg, simulator_of(learner), generator, learner.teammate_model.sample_as_team)
+    return LearningAgent(policy, generator, learner, float(cfg.train.epsilon))
+
+
+def build_plastic_nn(cfg, env: AdHocEnv) -> LearningAgent:
+    return _learningplanner(cfg, env, lambda l: plastic_nn_simulator(l.teammate_model, env.size, env.prey_can_stay))
+
+
+def build_mcts(cfg, env: AdHocEnv) -> LearningAgent:
+    return _learningplanner(cfg, env, lambda l: learned_simulator(l.world_model, l.teammate_model))

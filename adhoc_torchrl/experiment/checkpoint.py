@@ -1,0 +1,74 @@
+"""Run checkpoints: atomic writes, and reading one back with one-line errors.
+
+A run's ``checkpoint.pt`` holds everything that moves (models, optimisers,
+replay buffer, every random stream, the episode counter) and the resolved
+config it belongs to, so a resumed run finishes with the numbers an
+uninterrupted one gives, and a checkpoint of another config is refused.
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any, BinaryIO, Callable
+
+import torch
+
+CHECKPOINT = "checkpoint.pt"
+RUN_FORMAT = "adhoc_torchrl.run"
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that is unreadable or belongs to another config; the message is one line."""
+
+
+def write_atomic(path: Path, write: Callable[[BinaryIO], None]) -> None:
+    """Write through a temporary file, flushed to disk, then rename: a reader (or a
+    resumed run) never sees half a file."""
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with open(tmp, "wb") as f:
+        write(f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def write_json_atomic(path: Path, payload: dict) -> None:
+    write_atomic(path, lambda f: f.write(json.dumps(payload, indent=2).encode()))
+
+
+def save_atomic(path: Path, payload: dict) -> None:
+    write_atomic(path, lambda f: torch.save(payload, f))
+
+
+def flat_config(config: dict) -> dict[str, float | int | str | bool]:
+    """A nested config as one flat dict of scalars (``a.b.c`` keys), as TensorBoard's
+    HParams tab takes it and as checkpoints are compared."""
+    flat: dict = {}
+
+    def walk(node: dict, prefix: str) -> None:
+        for key, value in node.items():
+            if isinstance(value, dict):
+                walk(value, f"{prefix}{key}.")
+            else:
+                flat[f"{prefix}{key}"] = value if isinstance(value, (int, float, str, bool)) else str(value)
+
+    walk(config, "")
+    return flat
+
+
+def load_run_checkpoint(path: Path, config: dict) -> dict[str, Any]:
+    """The state saved at ``path`` by a run of ``config`` (a resolved config dict)."""
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as error:  # damaged files raise several types
+        reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise CheckpointError(f"checkpoint {path} is corrupt or truncated: {reason}") from None
+    if not isinstance(state, dict) or state.get("format") != RUN_FORMAT:
+        raise CheckpointError(f"checkpoint {path} is not a run checkpoint of this project")
+    saved, here = flat_config(state["config"]), flat_config(config)
+    differ = sorted(k for k in saved.keys() | here.keys() if saved.get(k) != here.get(k))
+    if differ:
+        key = differ[0]
+        raise CheckpointError(f"checkpoint {path} belongs to another config: {key}={saved.get(key)!r} there, {here.get(key)!r} here")
+    return state

@@ -1,0 +1,42 @@
+"""One seeding block: every random stream of a run, derived from its ``seed`` by purpose.
+
+Each stream gets its own torch generator (or, for the global RNG, its own
+seed), so adding a draw to one never shifts another, and two streams never
+start equal. Purposes split the run seed as ``seed * SPLIT + k``: for any one
+run seed they all differ. Two keep the derivations they had before this module
+(the training env is the run seed itself; each evaluation is the run seed and
+the checkpoint), so the published baseline numbers stand.
+"""
+from __future__ import annotations
+
+import torch
+
+SPLIT = 1_000_003  # a prime above any purpose's offset
+
+STREAMS: dict[str, int | None] = {
+    "env": None,  # the training env's dynamics and teammates: the run seed itself
+    "agent": 17,  # the ad hoc agent: exploration, planner sampling, its random moves
+    "dqn_buffer": 29,  # DQN's replay sampling
+    "learner_weights": 31,  # the learned models' initial weights
+    "learner_batches": 37,  # the learned models' batch order
+    "torch_global": 41,  # torch's global RNG: DQN's weights and its epsilon-greedy module
+}
+
+
+def stream_seed(seed: int, purpose: str) -> int:
+    """The seed of stream ``purpose`` (a key of ``STREAMS``) in the run seeded ``seed``."""
+    if purpose not in STREAMS:
+        raise ValueError(f"stream {purpose!r} is unknown: choose one of {', '.join(STREAMS)}")
+    offset = STREAMS[purpose]
+    return int(seed) if offset is None else int(seed) * SPLIT + offset
+
+
+def stream(seed: int, purpose: str, device: torch.device | str = "cpu") -> torch.Generator:
+    """A fresh generator for stream ``purpose``."""
+    return torch.Generator(device=device).manual_seed(stream_seed(seed, purpose))
+
+
+def evaluation_seed(seed: int, after_episodes: int) -> int:
+    """The evaluation env's stream after ``after_episodes`` training episodes: fixed
+    by the run seed and the checkpoint alone, so an evaluation replays exactly."""
+    return (int(seed) * 7919 + int(after_episodes)) % (2**63)

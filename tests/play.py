@@ -1,0 +1,25 @@
+"""Episodes of a uniformly random ad hoc agent: data for the model tests and benchmarks."""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+
+from adhoc_torchrl.envs.adhoc_env import AdHocEnv
+from adhoc_torchrl.envs.torus import NUM_MOVES
+
+
+def random_play(
+    team: str, size: int, episodes: int, seed: int, max_steps: int = 500, prey_can_stay: bool = True
+) -> TensorDictBase:
+    """``episodes`` episodes of a uniformly random ad hoc agent with ``team``: batch [episodes, T].
+
+    They run side by side in one batched env; each row is one episode (steps
+    after its end are dropped by ``rollout_transitions``). Seeded throughout.
+    """
+    env = AdHocEnv(team, size=size, batch_size=episodes, seed=seed, max_steps=max_steps, prey_can_stay=prey_can_stay)
+    generator = torch.Generator().manual_seed(seed)
+
+    def policy(tensordict: TensorDictBase) -> TensorDictBase:
+        return tensordict.set("action", torch.randint(NUM_MOVES, tensordict.batch_size, generator=generator))
+
+    return env.rollout(max_steps, policy, break_when_any_done=False)
