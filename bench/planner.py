@@ -36,7 +36,8 @@ from sequential_uct import sequential_uct  # noqa: E402
 from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner  # noqa: E402
 from play import random_play  # noqa: E402
 from adhoc_torchrl.planning.policy import MCTSPolicy  # noqa: E402
-from adhoc_torchrl.planning.search import SearchConfig, uct_search  # noqa: E402
+from adhoc_torchrl.planning.search import uct_search  # noqa: E402
+from adhoc_torchrl.planning.types import SearchConfig  # noqa: E402
 from adhoc_torchrl.planning.simulators import learned_simulator, plastic_simulator  # noqa: E402
 from adhoc_torchrl.envs.teams import greedy  # noqa: E402
 from adhoc_torchrl.envs.rules import sample_start_positions, transition  # noqa: E402

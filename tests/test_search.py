@@ -1,5 +1,3 @@
-import math
-
 import pytest
 import torch
 from hypothesis import given, settings
@@ -7,7 +5,9 @@ from hypothesis import strategies as st
 from mdps import BACK, FORWARD, SAFE, gamble, race
 from sequential_uct import Node, sequential_uct
 
-from adhoc_torchrl.planning.search import SearchConfig, uct_search, uct_select
+from adhoc_torchrl.planning.action_selection import uct_select
+from adhoc_torchrl.planning.search import uct_search
+from adhoc_torchrl.planning.types import SearchConfig
 from adhoc_torchrl.planning.simulators import plastic_simulator
 from adhoc_torchrl.envs.teams import greedy
 from adhoc_torchrl.envs.rules import sample_start_positions
@@ -44,10 +44,12 @@ def test_uct_choice_unvisited_first_and_ties_in_index_order():
     visits = torch.tensor([[3.0, 0.0, 5.0, 0.0], [2.0, 2.0, 2.0, 2.0], [1.0, 4.0, 1.0, 4.0]], dtype=torch.float64)
     sums = torch.tensor([[0.0, 0.0, 0.0, 0.0], [-2.0, -2.0, -2.0, -2.0], [-1.0, -4.0, -1.0, -4.0]], dtype=torch.float64)
     assert uct_select(visits, sums, 1.0).tolist() == [1, 0, 0]
-    n, q, big = 5.0, -1.0, 20.0  # exact values: action 1's bonus beats action 0's higher mean
-    expected = int(q + math.sqrt(math.log(n + big) / n) < -0.9 + math.sqrt(math.log(n + big) / big))
-    got = uct_select(torch.tensor([[big, n]], dtype=torch.float64), torch.tensor([[-0.9 * big, q * n]], dtype=torch.float64), 1.0)
-    assert int(got) == 1 - expected
+    # Worked by hand, c = 1, N = 25, ln 25 = 3.219: action 0 scores -0.9 + sqrt(3.219 / 20)
+    # = -0.50, action 1 scores -1.0 + sqrt(3.219 / 5) = -0.20; with c = 0.1 the means
+    # decide: -0.86 against -0.92.
+    visits, sums = torch.tensor([[20.0, 5.0]], dtype=torch.float64), torch.tensor([[-18.0, -5.0]], dtype=torch.float64)
+    assert int(uct_select(visits, sums, 1.0)) == 1
+    assert int(uct_select(visits, sums, 0.1)) == 0
 
 
 @pytest.mark.parametrize("width", [1, 8])
@@ -128,6 +130,23 @@ def test_same_seed_same_result_and_seeds_matter():
     assert torch.equal(first.action, again.action) and torch.equal(first.values, again.values)
     assert torch.equal(first.visits, again.visits)
     assert not torch.equal(first.values, other.values)
+
+
+def test_selection_rule_and_root_choice_are_pluggable():
+    mdp = gamble()
+
+    def always_last(visits, value_sums, c):
+        return torch.full((visits.shape[0],), visits.shape[1] - 1, dtype=torch.long)
+
+    def most_visited(visits, values):
+        return visits.argmax(-1)
+
+    forced = uct_search(mdp, _roots(2), SearchConfig(playouts=30), _gen(0), select=always_last)
+    assert forced.visits[:, -1].eq(30).all() and forced.visits[:, :-1].eq(0).all()
+    assert forced.action.eq(mdp.num_actions - 1).all()
+    default = uct_search(mdp, _roots(2), SearchConfig(playouts=30), _gen(0))
+    chosen = uct_search(mdp, _roots(2), SearchConfig(playouts=30), _gen(0), choose=most_visited)
+    assert torch.equal(chosen.visits, default.visits) and torch.equal(chosen.action, default.visits.argmax(-1))
 
 
 def test_root_parallelism_shares_the_playouts():

@@ -14,9 +14,9 @@ from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.learning.buffer import rollout_transitions
 from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
 from adhoc_torchrl.planning.policy import MCTSPolicy
-from adhoc_torchrl.planning.search import RolloutPolicy
 from adhoc_torchrl.seeding import stream
-from adhoc_torchrl.planning.simulators import Simulator, learned_simulator, plastic_nn_simulator, plastic_simulator, team_rollout
+from adhoc_torchrl.planning.simulators import learned_simulator, plastic_nn_simulator, plastic_simulator, team_rollout
+from adhoc_torchrl.planning.types import RolloutPolicy, Simulator
 
 
 class LearningAgent(AdHocAgent):

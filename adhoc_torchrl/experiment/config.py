@@ -8,7 +8,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from adhoc_torchrl.learning.learner import LearnerConfig
-from adhoc_torchrl.planning.search import SearchConfig
+from adhoc_torchrl.planning.types import SearchConfig
 from adhoc_torchrl.envs.teams import make_team
 from adhoc_torchrl.envs.rules import MIN_SIZE
 

@@ -6,8 +6,8 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
-from adhoc_torchrl.planning.search import RolloutPolicy, SearchConfig, uct_search
-from adhoc_torchrl.planning.simulators import Simulator
+from adhoc_torchrl.planning.search import uct_search
+from adhoc_torchrl.planning.types import RolloutPolicy, SearchConfig, Simulator
 
 
 class MCTSPolicy(TensorDictModuleBase):

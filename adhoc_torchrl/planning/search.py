@@ -1,16 +1,20 @@
 """Batched UCT (thesis §2.4.1) over a ``Simulator``: many roots searched at once.
 
-Every root's tree lives in preallocated tensors ``[trees, nodes, ...]``; one
-playout advances all trees together, so every simulated step is one batched
-simulator call. Python loops run over playouts, over the levels of one descent
-and over rollout steps, never over nodes or trees.
+Every root's tree lives in preallocated tensors (``tree.Tree``); one playout
+advances all trees together, so every simulated step is one batched simulator
+call. A playout is four functions, each over every tree it concerns:
+``descend`` (select and simulate, level by level, with ``expand`` placing
+each sampled outcome in the tree), ``rollout`` and ``backup``. Python loops
+run over playouts, over the levels of one descent and over rollout steps,
+never over nodes or trees. The selection rule and the root choice are
+functions handed in (``action_selection``: UCT and the best mean by default).
 
 The rules, shared with the sequential oracle in the tests:
 
 - Decision nodes hold a state. At a node, the action is
   ``argmax_a Q(a) + c * sqrt(ln N / n(a))`` (Q the mean return of the playouts
   that took ``a`` there, ``n(a)`` their count, ``N = sum_a n(a)``); unvisited
-  actions come first; ties go to the lowest action index.
+  actions come first; ties go to the lowest action index (``uct_select``).
 - Below each (node, action) a chance node keeps up to ``width`` distinct
   sampled outcomes (next state, reward, termination), each a decision node.
   A playout samples one step from the simulator: a known outcome is stepped
@@ -29,7 +33,7 @@ The rules, shared with the sequential oracle in the tests:
 - The return of a playout from a node is the undiscounted sum of its rewards
   from there on; it is added to every (node, action) on the path.
 - The action played is the root action with the best mean return (ties: lowest
-  index). A root marked terminal is not searched: its visits and values are zero
+  index; ``best_mean``). A root marked terminal is not searched: its visits and values are zero
   and its action is 0.
 
 Root parallelism (for few roots, as in training with one env): each root is
@@ -39,147 +43,105 @@ statistics are summed before the action is chosen.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
 
 import torch
 
-from adhoc_torchrl.planning.simulators import Simulator
-
-
-RolloutPolicy = Callable[[torch.Tensor, "torch.Generator | None"], torch.Tensor]
-
-
-@dataclass(frozen=True)
-class SearchConfig:
-    """UCT settings; defaults are the thesis's (§5.3): 1000 playouts, depth 10, c = 10."""
-
-    playouts: int = 1000
-    depth: int = 10  # steps per playout from the root: the descent, then a rollout
-    c: float = 10.0  # exploration constant
-    width: int = 8  # distinct outcomes kept below one (node, action)
-
-    def __post_init__(self):
-        for name in ("playouts", "depth", "width"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name}={value!r} is invalid: must be an integer >= 1")
-        if not self.c >= 0:
-            raise ValueError(f"c={self.c!r} is invalid: the exploration constant must be >= 0")
+from adhoc_torchrl.planning.action_selection import best_mean, uct_select
+from adhoc_torchrl.planning.tree import Tree
+from adhoc_torchrl.planning.types import RolloutPolicy, RootChoice, SearchConfig, SearchResult, SelectionRule, Simulator
 
 
 @dataclass
-class SearchResult:
-    action: torch.Tensor  # [B] long, the root action with the best mean return
-    visits: torch.Tensor  # [B, A] playouts through each root action
-    values: torch.Tensor  # [B, A] their mean return (0 where unvisited)
+class Descent:
+    """What the descents of one playout leave for its rollouts and backup, per tree [T]."""
+
+    edges: list[torch.Tensor]  # per level, the flat edges taken ([M] each)
+    before: list[torch.Tensor]  # per level, each path's reward sum before that edge
+    prefix: torch.Tensor  # [T] float64, reward sum along each path
+    leaf: torch.Tensor  # [T, F] where each rollout starts
+    left: torch.Tensor  # [T] long, rollout steps left to each leaf (0: none)
 
 
-def uct_select(visits: torch.Tensor, value_sums: torch.Tensor, c: float) -> torch.Tensor:
-    """The UCT action at each node: [M, A] visit counts and return sums -> [M] long."""
-    total = visits.sum(-1, keepdim=True)
-    n = visits.clamp(min=1)
-    score = value_sums / n + c * torch.sqrt(torch.log(total.clamp(min=1)) / n)
-    return score.masked_fill(visits == 0, float("inf")).argmax(-1)  # argmax: first maximum
-
-
-class _Forest:
-    """The search trees of one call as flat tensors: node ``tree * nodes + i`` is
-    node ``i`` of ``tree`` (flat indices, because ``index_select`` on them is
-    far cheaper than two-dimensional advanced indexing)."""
-
-    def __init__(self, roots: torch.Tensor, nodes: int, num_actions: int, width: int):
-        trees, features = roots.shape  # roots flattened to [T, F]
-        device = roots.device
-        self.nodes, self.num_actions, self.width = nodes, num_actions, width
-        self.root = torch.arange(trees, device=device) * nodes  # [T] flat id of each root
-        self.state = roots.new_zeros(trees * nodes, features)
-        self.state[self.root] = roots
-        self.reward = torch.zeros(trees * nodes, device=device)  # of the step into the node
-        self.terminal = torch.zeros(trees * nodes, dtype=torch.bool, device=device)
-        self.child = torch.full((trees * nodes * num_actions, width), -1, dtype=torch.long, device=device)
-        self.visits = torch.zeros(trees * nodes * num_actions, dtype=torch.float64, device=device)
-        self.value_sums = torch.zeros_like(self.visits)
-        self.size = torch.ones(trees, dtype=torch.long, device=device)  # nodes in use per tree
-
-    def stats(self, node: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Visit counts and return sums of the actions at flat ``node`` [M] -> [M, A] each."""
-        return (
-            self.visits.view(-1, self.num_actions).index_select(0, node),
-            self.value_sums.view(-1, self.num_actions).index_select(0, node),
-        )
-
-    def root_stats(self) -> tuple[torch.Tensor, torch.Tensor]:
-        return self.stats(self.root)
-
-
-def _playout(
-    forest: _Forest,
+def descend(
+    tree: Tree,
     simulator: Simulator,
     rows: torch.Tensor,
     state_shape: torch.Size,
     config: SearchConfig,
     generator: torch.Generator | None,
-    rollout_policy: RolloutPolicy | None = None,
-) -> None:
-    """One playout in each tree of ``rows`` ([M] tree indices): descend, expand, roll out, back up."""
-    trees, device = forest.size.shape[0], forest.state.device
-    node = forest.root[rows]  # [M] flat ids
-    prefix = torch.zeros(trees, dtype=torch.float64, device=device)  # rewards so far on each path
-    leaf = forest.state.new_zeros(trees, forest.state.shape[1])  # where rollouts start
-    left = torch.zeros(trees, dtype=torch.long, device=device)  # rollout steps left to each leaf
-    path: list[tuple[torch.Tensor, torch.Tensor]] = []  # (flat (node, action) ids, return before)
-
+    select: SelectionRule,
+) -> Descent:
+    """From the roots of the trees ``rows`` ([M] tree indices), select and simulate one
+    step per level, until a new or terminal outcome, a full edge or the depth."""
+    trees, device = tree.size.shape[0], tree.state.device
+    node = tree.root[rows]  # [M] flat ids
+    descent = Descent(
+        edges=[],
+        before=[],
+        prefix=torch.zeros(trees, dtype=torch.float64, device=device),
+        leaf=tree.state.new_zeros(trees, tree.state.shape[1]),
+        left=torch.zeros(trees, dtype=torch.long, device=device),
+    )
     for level in range(1, config.depth + 1):  # the descent's steps so far, this one included
         if not rows.numel():
             break
         m = rows.numel()
-        action = uct_select(*forest.stats(node), config.c)
+        action = select(*tree.stats(node), config.c)
         next_state, reward, terminated = simulator.step(
-            forest.state.index_select(0, node).view(m, *state_shape), action, generator
+            tree.state.index_select(0, node).view(m, *state_shape), action, generator
         )
         next_state = next_state.reshape(m, -1)  # [M, F]
-        edge = node * forest.num_actions + action  # [M] flat (node, action) ids
-        path.append((edge, prefix[rows]))
-        prefix[rows] += reward.to(torch.float64)
-
-        kids = forest.child.index_select(0, edge)  # [M, W] flat ids, -1 = empty slot
-        known = kids >= 0
-        at = kids.clamp(min=0).view(-1)
-        same = (
-            known
-            & (forest.state.index_select(0, at).view(m, -1, next_state.shape[1]) == next_state.unsqueeze(1)).all(-1)
-            & (forest.reward.index_select(0, at).view(m, -1) == reward.unsqueeze(1))
-            & (forest.terminal.index_select(0, at).view(m, -1) == terminated.unsqueeze(1))
-        )  # [M, W]: at most one outcome matches
-        matched = same.any(-1)
-        onward = kids.gather(1, same.to(torch.uint8).argmax(-1, keepdim=True)).squeeze(1)
-
-        free = ~known
-        new = ~matched & free.any(-1)
-        if new.any():
-            grow = rows[new]
-            fresh = forest.root[grow] + forest.size[grow]
-            forest.size[grow] += 1
-            forest.state[fresh] = next_state[new]
-            forest.reward[fresh] = reward[new]
-            forest.terminal[fresh] = terminated[new]
-            forest.child[edge[new], free.to(torch.uint8).argmax(-1)[new]] = fresh
-
+        edge = node * tree.num_actions + action  # [M] flat edge ids
+        descent.edges.append(edge)
+        descent.before.append(descent.prefix[rows])
+        descent.prefix[rows] += reward.to(torch.float64)
+        onward, matched = expand(tree, rows, edge, next_state, reward, terminated)
         go_on = matched & ~terminated & (level < config.depth)
         stop = ~go_on
-        leaf[rows[stop]] = next_state[stop]
-        left[rows[stop]] = (~terminated[stop]).long() * (config.depth - level)
+        descent.leaf[rows[stop]] = next_state[stop]
+        descent.left[rows[stop]] = (~terminated[stop]).long() * (config.depth - level)
         rows, node = rows[go_on], onward[go_on]
-
-    total = prefix + _rollout(simulator, leaf, left, state_shape, generator, rollout_policy)
-    edge, before = (torch.cat(parts) for parts in zip(*path))
-    tree = edge // (forest.nodes * forest.num_actions)
-    # a path visits each (tree, node) once, so these flat ids are distinct
-    forest.visits.index_add_(0, edge, torch.ones_like(before))
-    forest.value_sums.index_add_(0, edge, total[tree] - before)
+    return descent
 
 
-def _rollout(
+def expand(
+    tree: Tree,
+    rows: torch.Tensor,
+    edge: torch.Tensor,
+    next_state: torch.Tensor,
+    reward: torch.Tensor,
+    terminated: torch.Tensor,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Place each sampled outcome ([M] rows of trees ``rows`` below ``edge``) in the tree:
+    (the node it already is, whether it was known) -> ([M] flat ids, [M] bool). An
+    unknown outcome becomes a new node while the edge has a free slot."""
+    m = rows.numel()
+    kids = tree.child.index_select(0, edge)  # [M, W] flat ids, -1 = empty slot
+    known = kids >= 0
+    at = kids.clamp(min=0).view(-1)
+    same = (
+        known
+        & (tree.state.index_select(0, at).view(m, -1, next_state.shape[1]) == next_state.unsqueeze(1)).all(-1)
+        & (tree.reward.index_select(0, at).view(m, -1) == reward.unsqueeze(1))
+        & (tree.terminal.index_select(0, at).view(m, -1) == terminated.unsqueeze(1))
+    )  # [M, W]: at most one outcome matches
+    matched = same.any(-1)
+    onward = kids.gather(1, same.to(torch.uint8).argmax(-1, keepdim=True)).squeeze(1)
+
+    free = ~known
+    new = ~matched & free.any(-1)
+    if new.any():
+        grow = rows[new]
+        fresh = tree.root[grow] + tree.size[grow]
+        tree.size[grow] += 1
+        tree.state[fresh] = next_state[new]
+        tree.reward[fresh] = reward[new]
+        tree.terminal[fresh] = terminated[new]
+        tree.child[edge[new], free.to(torch.uint8).argmax(-1)[new]] = fresh
+    return onward, matched
+
+
+def rollout(
     simulator: Simulator,
     start: torch.Tensor,
     steps: torch.Tensor,
@@ -207,6 +169,16 @@ def _rollout(
     return returns
 
 
+def backup(tree: Tree, descent: Descent, returns: torch.Tensor) -> None:
+    """Add each playout's return ([T], from its root) to every edge on its path, as
+    the return from that edge's node on."""
+    edge, before = torch.cat(descent.edges), torch.cat(descent.before)
+    owner = edge // (tree.nodes * tree.num_actions)
+    # a path visits each (tree, node) once, so these flat ids are distinct
+    tree.visits.index_add_(0, edge, torch.ones_like(before))
+    tree.value_sums.index_add_(0, edge, returns[owner] - before)
+
+
 def uct_search(
     simulator: Simulator,
     roots: torch.Tensor,
@@ -215,13 +187,16 @@ def uct_search(
     terminal: torch.Tensor | None = None,
     trees: int = 1,
     rollout_policy: RolloutPolicy | None = None,
+    select: SelectionRule = uct_select,
+    choose: RootChoice = best_mean,
 ) -> SearchResult:
     """Search every root of ``roots`` ([B, ...], the simulator's state layout) with UCT.
 
     ``terminal`` ([B] bool, optional) marks roots that are already terminal.
     ``trees`` > 1 searches each root in that many trees sharing its
     ``config.playouts`` (root parallelism); at most one tree per playout.
-    ``rollout_policy`` picks the rollout actions (default: uniformly random).
+    ``rollout_policy`` picks the rollout actions (default: uniformly random);
+    ``select`` the action at a decision node, ``choose`` the action played.
 
     The search runs under ``torch.inference_mode`` (thousands of small ops, each
     cheaper without autograd's bookkeeping); the results are copied out of it, so
@@ -230,11 +205,13 @@ def uct_search(
     if isinstance(trees, bool) or not isinstance(trees, int) or trees < 1:
         raise ValueError(f"trees={trees!r} is invalid: must be an integer >= 1")
     with torch.inference_mode():
-        result = _search(simulator, roots, config, generator, terminal, min(trees, config.playouts), rollout_policy)
+        result = _search(
+            simulator, roots, config, generator, terminal, min(trees, config.playouts), rollout_policy, select, choose
+        )
     return SearchResult(action=result.action.clone(), visits=result.visits.clone(), values=result.values.clone())
 
 
-def _search(simulator, roots, config, generator, terminal, trees, rollout_policy) -> SearchResult:
+def _search(simulator, roots, config, generator, terminal, trees, rollout_policy, select, choose) -> SearchResult:
     """``uct_search``'s body, its arguments checked."""
     batch, state_shape = roots.shape[0], roots.shape[1:]
     if terminal is None:
@@ -246,15 +223,16 @@ def _search(simulator, roots, config, generator, terminal, trees, rollout_policy
     budget[: config.playouts % trees] += 1  # the copies of one root share exactly `playouts`
     budget = budget.repeat(batch).masked_fill(terminal.repeat_interleave(trees), 0)  # [B * trees]
     most = int(budget.max()) if budget.numel() else 0
-    forest = _Forest(flat, most + 1, simulator.num_actions, config.width)  # one new node per playout
+    tree = Tree.empty(flat, most + 1, simulator.num_actions, config.width)  # one new node per playout
 
     for p in range(most):
         rows = (budget > p).nonzero().squeeze(1)
-        _playout(forest, simulator, rows, state_shape, config, generator, rollout_policy)
+        descent = descend(tree, simulator, rows, state_shape, config, generator, select)
+        returns = descent.prefix + rollout(simulator, descent.leaf, descent.left, state_shape, generator, rollout_policy)
+        backup(tree, descent, returns)
 
-    visits, value_sums = forest.root_stats()  # [B * trees, A]
+    visits, value_sums = tree.summary()  # [B * trees, A]
     visits = visits.view(batch, trees, -1).sum(1)  # [B, A]
     value_sums = value_sums.view(batch, trees, -1).sum(1)
     values = torch.where(visits > 0, value_sums / visits.clamp(min=1), 0.0)
-    action = values.masked_fill(visits == 0, float("-inf")).argmax(-1)
-    return SearchResult(action=action, visits=visits, values=values)
+    return SearchResult(action=choose(visits, values), visits=visits, values=values)

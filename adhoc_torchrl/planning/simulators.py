@@ -17,7 +17,7 @@ prediction, so the ``mcts`` agent never reads the true rules or reward.
 from __future__ import annotations
 
 from functools import partial
-from typing import Callable, Protocol
+from typing import Callable
 
 import torch
 
@@ -27,22 +27,6 @@ from adhoc_torchrl.envs.rules import check_size, transition
 
 TeammateSampler = Callable[[torch.Tensor, "torch.Generator | None"], torch.Tensor]
 Dynamics = Callable[[torch.Tensor, torch.Tensor, "torch.Generator | None"], tuple[torch.Tensor, torch.Tensor]]
-
-
-class Simulator(Protocol):
-    """A batched, sampled step of the MDP the planning agent acts in.
-
-    ``step(states[B, ...], actions[B], generator) -> (next_states[B, ...],
-    reward[B] float, terminated[B] bool)``. States are integer tensors of a fixed
-    per-state shape; two sampled next states are the same outcome when they are
-    equal element-wise (with the same reward and termination).
-    """
-
-    num_actions: int
-
-    def step(
-        self, states: torch.Tensor, actions: torch.Tensor, generator: torch.Generator | None
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]: ...
 
 
 class PursuitSimulator:

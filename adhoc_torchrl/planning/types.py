@@ -1,0 +1,61 @@
+"""The planner's vocabulary: what it searches over, how it is set, what it returns.
+
+Types only; nothing here knows the pursuit world.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import torch
+
+
+class Simulator(Protocol):
+    """A batched, sampled step of the MDP the planning agent acts in.
+
+    ``step(states[B, ...], actions[B], generator) -> (next_states[B, ...],
+    reward[B] float, terminated[B] bool)``. States are integer tensors of a fixed
+    per-state shape; two sampled next states are the same outcome when they are
+    equal element-wise (with the same reward and termination).
+    """
+
+    num_actions: int
+
+    def step(
+        self, states: torch.Tensor, actions: torch.Tensor, generator: torch.Generator | None
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]: ...
+
+
+RolloutPolicy = Callable[[torch.Tensor, "torch.Generator | None"], torch.Tensor]
+"""``(states[B, ...], generator) -> actions[B]``: the moves of a rollout."""
+
+SelectionRule = Callable[[torch.Tensor, torch.Tensor, float], torch.Tensor]
+"""``(visits[M, A], value_sums[M, A], c) -> actions[M]``: the action taken at a decision node."""
+
+RootChoice = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+"""``(visits[B, A], values[B, A]) -> actions[B]``: the action played, from the root statistics."""
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    """UCT settings; defaults are the thesis's (§5.3): 1000 playouts, depth 10, c = 10."""
+
+    playouts: int = 1000
+    depth: int = 10  # steps per playout from the root: the descent, then a rollout
+    c: float = 10.0  # exploration constant
+    width: int = 8  # distinct outcomes kept below one (node, action)
+
+    def __post_init__(self):
+        for name in ("playouts", "depth", "width"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name}={value!r} is invalid: must be an integer >= 1")
+        if not self.c >= 0:
+            raise ValueError(f"c={self.c!r} is invalid: the exploration constant must be >= 0")
+
+
+@dataclass
+class SearchResult:
+    action: torch.Tensor  # [B] long, the action played
+    visits: torch.Tensor  # [B, A] playouts through each root action
+    values: torch.Tensor  # [B, A] their mean return (0 where unvisited)
