@@ -111,7 +111,7 @@ def test_bad_hyperparameters_are_one_line_errors(override, message):
     with pytest.raises(ConfigError) as error:
         validate(cfg, AGENTS, TEAMS)
     assert message in str(error.value) and "\n" not in str(error.value)
-    with pytest.raises(ConfigError, match="is invalid"):  # building it directly fails the same way
+    with pytest.raises(ValueError, match="is invalid"):  # building it directly fails the same way
         Experiment(cfg, None)
 
 

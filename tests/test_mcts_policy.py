@@ -3,7 +3,7 @@ import torch
 from tensordict import TensorDict
 
 from adhoc_torchrl import AdHocEnv
-from adhoc_torchrl.planning.policy import MCTSPolicy
+from adhoc_torchrl.planning.policy import MCTSPolicy, PlannerConfig
 from adhoc_torchrl.planning.simulators import (
     PursuitSimulator,
     learned_simulator,
@@ -59,7 +59,7 @@ def test_learned_adapters_compose_the_model_contracts():
 
 def test_policy_in_an_env_rollout():
     env = AdHocEnv("greedy", size=5, batch_size=3, seed=0, max_steps=6)
-    policy = MCTSPolicy(plastic_simulator(greedy, 5), playouts=24, seed=0)
+    policy = MCTSPolicy(plastic_simulator(greedy, 5), PlannerConfig(playouts=24), seed=0)
     rollout = env.rollout(6, policy, break_when_any_done=False)
     assert rollout["action"].shape == (3, 6) and rollout["action"].dtype == torch.long
     assert ((rollout["action"] >= 0) & (rollout["action"] < 4)).all()
@@ -71,7 +71,7 @@ def test_policy_in_an_env_rollout():
 def test_same_seed_same_actions():
     def play(seed):
         env = AdHocEnv("greedy", size=5, batch_size=2, seed=1, max_steps=5)
-        policy = MCTSPolicy(plastic_simulator(greedy, 5), playouts=20, seed=seed)
+        policy = MCTSPolicy(plastic_simulator(greedy, 5), PlannerConfig(playouts=20), seed=seed)
         return env.rollout(5, policy, break_when_any_done=False)
 
     first, again, other = play(3), play(3), play(4)
@@ -85,19 +85,26 @@ def test_terminated_rows_are_not_searched():
     positions[1] = torch.tensor([[2, 2], [2, 3], [2, 1], [1, 2], [3, 2]])  # a capture
     assert captured(positions, 5).tolist() == [False, True]
     td = TensorDict(positions=positions, terminated=torch.tensor([[False], [True]]), batch_size=[2])
-    out = MCTSPolicy(plastic_simulator(greedy, 5), playouts=16, seed=0)(td)
+    out = MCTSPolicy(plastic_simulator(greedy, 5), PlannerConfig(playouts=16), seed=0)(td)
     assert out["root_visits"][1].sum() == 0 and int(out["action"][1]) == 0
     assert out["root_visits"][0].sum() == 16
 
 
 def test_single_state_uses_root_parallelism():
     td = TensorDict(positions=sample_start_positions(1, 5, _gen(0)), batch_size=[1])
-    policy = MCTSPolicy(plastic_simulator(greedy, 5), playouts=64, parallel_batch=16, min_tree_playouts=8, seed=0)
+    policy = MCTSPolicy(plastic_simulator(greedy, 5), PlannerConfig(playouts=64, parallel_batch=16, min_tree_playouts=8), seed=0)
     assert [policy.trees_for(b) for b in (1, 2, 16, 100)] == [8, 8, 1, 1]
     assert policy(td)["root_visits"].sum() == 64
 
 
-@pytest.mark.parametrize("kwargs", [dict(playouts=0), dict(depth=0), dict(c=-1.0), dict(parallel_batch=0), dict(min_tree_playouts=0)])
+@pytest.mark.parametrize(
+    "kwargs", [dict(playouts=0), dict(depth=0), dict(c=-1.0), dict(parallel_batch=0), dict(min_tree_playouts=0), dict(rollout="greedy")]
+)
 def test_invalid_settings_are_refused(kwargs):
     with pytest.raises(ValueError, match=next(iter(kwargs))):
-        MCTSPolicy(plastic_simulator(greedy, 5), **kwargs)
+        PlannerConfig(**kwargs)
+
+
+def test_team_rollouts_need_the_teams_rollout_policy():
+    with pytest.raises(ValueError, match="planner.rollout='team' needs the team's rollout policy"):
+        MCTSPolicy(plastic_simulator(greedy, 5), PlannerConfig(rollout="team"))

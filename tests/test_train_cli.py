@@ -27,7 +27,7 @@ def train(*args, cwd, run="run"):
         ("eval.episodes=-5", "eval.episodes=-5 is invalid: must be an integer >= 1"),
         ("world.size=2", "world.size=2 is invalid: must be an integer >= 3"),
         ("planner.playouts=-5", "planner.playouts=-5 is invalid: must be an integer >= 1"),
-        ("planner.c=-1", "planner.c=-1 is invalid: the exploration constant must be >= 0"),
+        ("planner.c=-1", "planner.c=-1 is invalid: must be >= 0"),
     ],
 )
 def test_bad_input_is_one_clear_line(arg, message, tmp_path):

@@ -13,7 +13,7 @@ from adhoc_torchrl.agents.base import AdHocAgent
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.learning.buffer import rollout_transitions
 from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
-from adhoc_torchrl.planning.policy import MCTSPolicy
+from adhoc_torchrl.planning.policy import MCTSPolicy, PlannerConfig
 from adhoc_torchrl.seeding import stream
 from adhoc_torchrl.planning.simulators import learned_simulator, plastic_nn_simulator, plastic_simulator, team_rollout
 from adhoc_torchrl.planning.types import RolloutPolicy, Simulator
@@ -43,12 +43,9 @@ class LearningAgent(AdHocAgent):
 
 
 def planner(cfg, simulator: Simulator, generator: torch.Generator, team_rollout: RolloutPolicy) -> MCTSPolicy:
-    """``MCTSPolicy`` with the ``planner`` settings, on the agent's stream. ``planner.rollout``
-    picks the rollout moves: uniformly random (the thesis) or the team's way, as the
-    agent knows it (``team_rollout``)."""
-    settings = dict(cfg.planner)
-    rollout = settings.pop("rollout")
-    return MCTSPolicy(simulator, generator=generator, rollout_policy=team_rollout if rollout == "team" else None, **settings)
+    """``MCTSPolicy`` with the ``planner`` settings, on the agent's stream; ``team_rollout``
+    is the team's way as the agent knows it, for ``planner.rollout=team``."""
+    return MCTSPolicy(simulator, PlannerConfig.from_section(cfg.planner, "planner"), team_rollout, generator=generator)
 
 
 def build_plastic(cfg, env: AdHocEnv) -> AdHocAgent:
@@ -57,16 +54,16 @@ def build_plastic(cfg, env: AdHocEnv) -> AdHocAgent:
     return AdHocAgent(planner(cfg, simulator, generator, team_rollout(env.team, env.size)), generator)
 
 
-def _learningplanner(cfg, env: AdHocEnv, simulator_of) -> LearningAgent:
+def _learning_planner(cfg, env: AdHocEnv, simulator_of) -> LearningAgent:
     generator = stream(cfg.seed, "agent", env.device)
-    learner = OnlineLearner(env.size, LearnerConfig(**cfg.learner), seed=int(cfg.seed))
+    learner = OnlineLearner(env.size, LearnerConfig.from_section(cfg.learner, "learner"), seed=int(cfg.seed))
     policy = planner(cfg, simulator_of(learner), generator, learner.teammate_model.sample_as_team)
     return LearningAgent(policy, generator, learner, float(cfg.train.epsilon))
 
 
 def build_plastic_nn(cfg, env: AdHocEnv) -> LearningAgent:
-    return _learningplanner(cfg, env, lambda l: plastic_nn_simulator(l.teammate_model, env.size, env.prey_can_stay))
+    return _learning_planner(cfg, env, lambda l: plastic_nn_simulator(l.teammate_model, env.size, env.prey_can_stay))
 
 
 def build_mcts(cfg, env: AdHocEnv) -> LearningAgent:
-    return _learningplanner(cfg, env, lambda l: learned_simulator(l.world_model, l.teammate_model))
+    return _learning_planner(cfg, env, lambda l: learned_simulator(l.world_model, l.teammate_model))

@@ -11,6 +11,7 @@ keyword option (``make_team`` and ``conf/team/*.yaml`` name them).
 """
 from __future__ import annotations
 
+from dataclasses import asdict, dataclass, field, fields
 from functools import lru_cache, partial
 from typing import Callable, Sequence
 
@@ -20,6 +21,7 @@ from adhoc_torchrl.envs.torus import ACTION_NAMES, DOWN, LEFT, NUM_MOVES, RIGHT,
 from adhoc_torchrl.envs.paths import first_step_ids
 from adhoc_torchrl.envs.thesis_path import NEIGHBOUR_ORDER, thesis_path_table
 from adhoc_torchrl.envs.rules import NUM_PREDATORS, PREY
+from adhoc_torchrl.settings import Settings, choice
 
 # The move that undoes each move, and each axis's step the positive / negative way (x, y).
 OPPOSITE = torch.tensor([DOWN, UP, RIGHT, LEFT, STAY])  # index 4 (not next to the prey): stay
@@ -28,7 +30,7 @@ AXIS_NEGATIVE = torch.tensor([LEFT, DOWN])
 
 TeamPolicy = Callable[[torch.Tensor, int, "torch.Generator | None"], torch.Tensor]
 
-HELD_DESTINATION = ("approach", "random")
+HELD_DESTINATION = ("approach", "random")  # the first of each is the default (the thesis code's)
 PATHS = ("thesis", "shortest")
 
 
@@ -162,8 +164,8 @@ def aware(
     generator: torch.Generator | None = None,
     *,
     cell_order: Sequence[int] = NEIGHBOUR_ORDER,
-    held_destination: str = "approach",
-    path: str = "thesis",
+    held_destination: str = HELD_DESTINATION[0],
+    path: str = PATHS[0],
 ) -> torch.Tensor:
     """Teammate-aware predators (SPEC.md §2): assigned destinations, then a path there.
 
@@ -235,33 +237,50 @@ def _thesis_first_step(
 TEAMS: dict[str, TeamPolicy] = {"greedy": greedy, "aware": aware}
 
 
-TEAM_OPTIONS: dict[str, tuple[str, ...]] = {
-    "greedy": ("cell_order",),
-    "aware": ("cell_order", "held_destination", "path"),
-}
+def _names(moves: Sequence[int]) -> list[str]:
+    return [ACTION_NAMES[move] for move in moves]
 
 
-CHOICES = {"held_destination": HELD_DESTINATION, "path": PATHS}
+@dataclass(frozen=True)
+class GreedyOptions(Settings):
+    """``team=greedy``'s options (``greedy``'s keywords, by name)."""
+
+    cell_order: list = field(default_factory=lambda: _names(NEIGHBOUR_ORDER))  # the prey's neighbour cells in scan order: ties go to the first
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        names = ACTION_NAMES[:NUM_MOVES]
+        value = self.cell_order
+        if isinstance(value, str) or sorted(map(str, value)) != sorted(names):
+            shown = value if isinstance(value, str) else list(value)
+            raise ValueError(f"cell_order={shown!r} is invalid: must list {', '.join(names)} once each")
+
+    def keywords(self) -> dict:
+        """The team function's keyword arguments."""
+        return {**asdict(self), "cell_order": tuple(ACTION_NAMES.index(str(name)) for name in self.cell_order)}
 
 
-def _moves(value) -> tuple[int, ...]:
-    """``cell_order`` from names (``[right, left, up, down]``) to action indices."""
-    names = ACTION_NAMES[:NUM_MOVES]
-    shown = value if isinstance(value, str) else list(value)
-    if isinstance(value, str) or sorted(map(str, value)) != sorted(names):
-        raise ValueError(f"team.cell_order={shown!r} is invalid: must list {', '.join(names)} once each")
-    return tuple(names.index(str(name)) for name in value)
+@dataclass(frozen=True)
+class AwareOptions(GreedyOptions):
+    """``team=aware``'s options (``aware``'s keywords)."""
+
+    held_destination: str = choice(HELD_DESTINATION[0], HELD_DESTINATION)  # approach (head there, enter once vacated) or random
+    path: str = choice(PATHS[0], PATHS)  # thesis: the thesis code's A* first step; shortest: a shortest path, ties in action order
+
+
+TEAM_OPTIONS: dict[str, type[GreedyOptions]] = {"greedy": GreedyOptions, "aware": AwareOptions}
 
 
 def make_team(name: str, **options) -> TeamPolicy:
-    """The team ``name`` with its options (``TEAM_OPTIONS``; see ``conf/team/*.yaml``)."""
+    """The team ``name`` with its options (``TEAM_OPTIONS``; ``team.<option>=`` on the command line)."""
     if name not in TEAMS:
         raise ValueError(f"team {name!r} is unknown: choose one of {', '.join(TEAMS)}")
+    allowed = [f.name for f in fields(TEAM_OPTIONS[name])]
     for key in options:
-        if key not in TEAM_OPTIONS[name]:
-            raise ValueError(f"team.{key} is not an option of team {name}: choose from {', '.join(TEAM_OPTIONS[name])}")
-        if key in CHOICES and options[key] not in CHOICES[key]:
-            raise ValueError(f"team.{key}={options[key]!r} is invalid: choose one of {', '.join(CHOICES[key])}")
-    if "cell_order" in options:
-        options["cell_order"] = _moves(options["cell_order"])
-    return partial(TEAMS[name], **options) if options else TEAMS[name]
+        if key not in allowed:
+            raise ValueError(f"team.{key} is not an option of team {name}: choose from {', '.join(allowed)}")
+    try:
+        settings = TEAM_OPTIONS[name](**options)
+    except ValueError as error:
+        raise ValueError(f"team.{error}") from None
+    return partial(TEAMS[name], **settings.keywords())

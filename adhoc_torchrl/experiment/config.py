@@ -1,16 +1,29 @@
-"""Checks on the command line and the composed config, so that bad input gets one
-clear line naming the bad value and what is allowed, before anything is written."""
+"""The run's config: its sections as settings dataclasses registered with Hydra, and the
+checks Hydra cannot make, so that bad input gets one clear line naming the bad value
+and what is allowed, before anything is written.
+
+Every setting's default and check lives in its dataclass (``settings.Settings``):
+``WorldConfig``, ``TrainConfig``, ``EvalConfig``, ``LoggerConfig`` and ``RunConfig``
+here, ``PlannerConfig`` beside the planner, ``LearnerConfig`` beside the learner,
+``DQNConfig`` beside DQN and the team options beside the teams. ``register``
+stores their defaults in Hydra's ConfigStore, where ``conf/`` picks them up;
+``python train.py --cfg job`` prints the whole composed config.
+"""
 from __future__ import annotations
 
 import re
+from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
 
+from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
-from adhoc_torchrl.learning.learner import LearnerConfig
-from adhoc_torchrl.planning.types import SearchConfig
-from adhoc_torchrl.envs.teams import make_team
+from adhoc_torchrl.agents.dqn import DQNConfig
 from adhoc_torchrl.envs.rules import MIN_SIZE
+from adhoc_torchrl.envs.teams import TEAM_OPTIONS, make_team
+from adhoc_torchrl.learning.learner import LearnerConfig
+from adhoc_torchrl.planning.policy import PlannerConfig
+from adhoc_torchrl.settings import Settings, flag, integer, integers, number, text
 
 GROUPS = ("agent", "team", "world")
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
@@ -68,97 +81,100 @@ def quote_group_values(argv: list[str]) -> list[str]:
     return quoted
 
 
-def _check_int(cfg: DictConfig, key: str, minimum: int) -> None:
-    value = cfg
-    for part in key.split("."):
-        value = value[part]
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ConfigError(f"{key}={value!r} is invalid: must be an integer >= {minimum}")
+@dataclass(frozen=True)
+class WorldConfig(Settings):
+    """The ``world`` section; ``size`` comes from the world group (``world=5|10|20``)."""
+
+    size: int = integer(5, minimum=MIN_SIZE)  # any size >= 3 via world.size=N
+    max_steps: int = integer(500, minimum=1)  # step cap: a capped episode scores the cap and is counted
+    prey_can_stay: bool = flag(True)  # the prey's 5 moves, stay included (the thesis code); false: the thesis text's 4
 
 
-def _check_section(cfg: DictConfig, section: str, build) -> None:
-    """Build a section's settings object; its one-line ValueError names the key."""
-    try:
-        build(cfg[section])
-    except (ValueError, TypeError) as error:
-        raise ConfigError(f"{section}.{error}") from None
+@dataclass(frozen=True)
+class TrainConfig(Settings):
+    epsilon: float = number(0.9, 0, 1)  # exploration of the ad hoc agent in training episodes
+    evaluate_after: list = integers([1, 50, 200], minimum=1)  # training episodes after which it is evaluated; training stops at the last
+
+
+@dataclass(frozen=True)
+class EvalConfig(Settings):
+    episodes: int = integer(100, minimum=1)  # evaluation episodes, all played as one batch
+    seed: int = integer(20240501, minimum=0)  # fixes the evaluation start states for every agent, team and seed
+    confidence: float = number(0.9, 0, 1, low_open=True, high_open=True)  # t-interval level
+
+
+@dataclass(frozen=True)
+class LoggerConfig(Settings):
+    tensorboard: bool = flag(True)
+
+
+@dataclass(frozen=True)
+class RunConfig(Settings):
+    """The top-level settings; the sections are ``SECTIONS``."""
+
+    seed: int = integer(0, minimum=0)  # training streams (env, agent, models); evaluation starts do not depend on it
+    device: str = text("cpu")  # cpu or cuda[:index]
+    threads: int = integer(1, minimum=1)  # torch CPU threads per run; sweeps run jobs side by side
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not re.fullmatch(r"cpu|cuda(:\d+)?", self.device):
+            raise ValueError(f"device={self.device} is invalid: choose cpu or cuda[:index]")
+
+
+SECTIONS: dict[str, type[Settings]] = {
+    "world": WorldConfig,
+    "train": TrainConfig,
+    "planner": PlannerConfig,
+    "learner": LearnerConfig,
+    "eval": EvalConfig,
+    "logger": LoggerConfig,
+}
+
+
+def defaults(cls: type[Settings]) -> dict:
+    """A settings class's defaults as a plain dict (the node Hydra composes)."""
+    values = {}
+    for f in fields(cls):
+        values[f.name] = f.default if f.default is not MISSING else f.default_factory()
+    return values
+
+
+def register() -> None:
+    """Store every default in Hydra's ConfigStore: ``run_settings`` (config.yaml's base),
+    ``agent/dqn_settings`` and ``team/<name>_settings`` (the group files' bases).
+
+    The nodes are plain (untyped) so that a bad value reaches ``validate`` and its
+    one-line message rather than a typed merge error."""
+    store = ConfigStore.instance()
+    run = defaults(RunConfig) | {section: defaults(cls) for section, cls in SECTIONS.items()}
+    run["world"]["size"] = "???"  # the world group sets it
+    store.store(name="run_settings", node=run)
+    store.store(group="agent", name="dqn_settings", node=defaults(DQNConfig))
+    for team, options in TEAM_OPTIONS.items():
+        store.store(group="team", name=f"{team}_settings", node=defaults(options))
 
 
 def team_options(cfg: DictConfig) -> dict:
     """The team group's settings other than its name: ``make_team``'s options."""
-    return {key: value for key, value in OmegaConf.to_container(cfg.team).items() if key != "name"}
+    return {key: value for key, value in OmegaConf.to_container(cfg.team, resolve=True).items() if key != "name"}
 
 
 def validate(cfg: DictConfig, known_agents, known_teams) -> None:
-    """Check the composed config's values."""
+    """Check the composed config: every section built into its settings class."""
     if cfg.agent.name not in known_agents:
         raise ConfigError(f"agent={cfg.agent.name} is not available: choose one of {', '.join(known_agents)}")
     if cfg.team.name not in known_teams:
         raise ConfigError(f"team={cfg.team.name} is not available: choose one of {', '.join(known_teams)}")
     try:
         make_team(cfg.team.name, **team_options(cfg))
+        RunConfig(**{f.name: cfg[f.name] for f in fields(RunConfig)})
+        for section, settings in SECTIONS.items():
+            settings.from_section(OmegaConf.to_container(cfg[section], resolve=True), section)
+        if cfg.agent.name == "dqn":
+            DQNConfig.from_section(OmegaConf.to_container(cfg.agent, resolve=True), "agent")
     except ValueError as error:
         raise ConfigError(str(error)) from None
-    _check_int(cfg, "world.size", MIN_SIZE)
-    _check_int(cfg, "world.max_steps", 1)
-    _check_int(cfg, "eval.episodes", 1)
-    _check_int(cfg, "eval.seed", 0)
-    _check_int(cfg, "seed", 0)
-    _check_int(cfg, "threads", 1)
-    if not 0 <= float(cfg.train.epsilon) <= 1:
-        raise ConfigError(f"train.epsilon={cfg.train.epsilon} is invalid: must lie in [0, 1]")
-    after = list(cfg.train.evaluate_after)
-    if not after or any(isinstance(c, bool) or not isinstance(c, int) or c < 1 for c in after):
-        raise ConfigError(f"train.evaluate_after={after} is invalid: must be a non-empty list of integers >= 1")
-    if not 0 < float(cfg.eval.confidence) < 1:
-        raise ConfigError(f"eval.confidence={cfg.eval.confidence} is invalid: must lie strictly between 0 and 1")
-    _check_section(cfg, "planner", lambda p: SearchConfig(p.playouts, p.depth, p.c, p.width))
-    if cfg.planner.rollout not in ("random", "team"):
-        raise ConfigError(f"planner.rollout={cfg.planner.rollout} is invalid: choose random or team")
-    _check_int(cfg, "planner.parallel_batch", 1)
-    _check_int(cfg, "planner.min_tree_playouts", 1)
-    _check_section(cfg, "learner", lambda l: LearnerConfig(**l))
-    if str(cfg.device) != "cpu" and not str(cfg.device).startswith("cuda"):
-        raise ConfigError(f"device={cfg.device} is invalid: choose cpu or cuda[:index]")
-    if cfg.agent.name == "dqn":
-        check_dqn(cfg.agent)
 
 
-DQN_LOSSES = ("l2", "l1", "smooth_l1")
-
-
-def check_dqn(agent: DictConfig) -> None:
-    """Check ``agent=dqn``'s hyperparameters (``conf/agent/dqn.yaml``)."""
-
-    def number(key: str, integer: bool = False):
-        value = agent[key]
-        kinds = (int,) if integer else (int, float)
-        if isinstance(value, bool) or not isinstance(value, kinds):
-            raise ConfigError(f"agent.{key}={value!r} is invalid: must be {'an integer' if integer else 'a number'}")
-        return value
-
-    for key in ("hidden", "layers", "batch_size", "capacity", "eps_steps"):
-        if number(key, integer=True) < 1:
-            raise ConfigError(f"agent.{key}={agent[key]!r} is invalid: must be an integer >= 1")
-    if number("learning_starts", integer=True) < 0:
-        raise ConfigError(f"agent.learning_starts={agent.learning_starts!r} is invalid: must be an integer >= 0")
-    if not number("lr") > 0:
-        raise ConfigError(f"agent.lr={agent.lr!r} is invalid: must be > 0")
-    if not 0 <= number("gamma") < 1:
-        raise ConfigError(f"agent.gamma={agent.gamma!r} is invalid: must lie in [0, 1)")
-    if not number("updates_per_step") > 0:
-        raise ConfigError(f"agent.updates_per_step={agent.updates_per_step!r} is invalid: must be > 0")
-    target = agent.target_update
-    if target != "soft" and (isinstance(target, bool) or not isinstance(target, int) or target < 1):
-        raise ConfigError(f"agent.target_update={target!r} is invalid: must be an integer >= 1 (hard update every so many gradient steps) or soft")
-    if not 0 < number("tau") <= 1:
-        raise ConfigError(f"agent.tau={agent.tau!r} is invalid: must lie in (0, 1]")
-    for key in ("eps_init", "eps_end"):
-        if not 0 <= number(key) <= 1:
-            raise ConfigError(f"agent.{key}={agent[key]!r} is invalid: must lie in [0, 1]")
-    if agent.eps_end > agent.eps_init:
-        raise ConfigError(f"agent.eps_end={agent.eps_end!r} is invalid: must be <= agent.eps_init={agent.eps_init!r}")
-    if agent.loss_function not in DQN_LOSSES:
-        raise ConfigError(f"agent.loss_function={agent.loss_function!r} is invalid: choose one of {', '.join(DQN_LOSSES)}")
-    if not isinstance(agent.double_dqn, bool):
-        raise ConfigError(f"agent.double_dqn={agent.double_dqn!r} is invalid: must be true or false")
+register()

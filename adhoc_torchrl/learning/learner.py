@@ -15,31 +15,23 @@ from tensordict import TensorDictBase
 from adhoc_torchrl.learning.buffer import make_transition_buffer, rollout_transitions
 from adhoc_torchrl.learning.losses import TeammateLoss, make_world_model_loss
 from adhoc_torchrl.learning.metrics import model_metrics
-from adhoc_torchrl.learning.models import TeammateModel, make_world_model
+from adhoc_torchrl.learning.models import WORLD_MODELS, TeammateModel, make_world_model
 from adhoc_torchrl.envs.rules import check_size
 from adhoc_torchrl.seeding import stream, stream_seed
+from adhoc_torchrl.settings import Settings, choice, integer, number
 
-DATA_CHOICES = ("buffer", "episode")
+@dataclass(frozen=True)
+class LearnerConfig(Settings):
+    """The ``learner`` section: the world and teammate models of the learning agents."""
 
-
-@dataclass
-class LearnerConfig:
-    world_model: str = "mse"  # "mse" (the thesis's) or "categorical"
-    hidden: int = 128
-    lr: float = 1e-3
-    batch_size: int = 64
-    epochs: int = 1
-    data: str = "buffer"  # "buffer": all transitions so far; "episode": the last episode only
-    capacity: int = 100_000
-    capture_weight: float = 30.0  # BCE pos_weight: a capture is about one step in a hundred
-
-    def __post_init__(self) -> None:
-        if self.data not in DATA_CHOICES:
-            raise ValueError(f"data={self.data!r} is invalid: choose one of {', '.join(DATA_CHOICES)}")
-        if isinstance(self.epochs, bool) or not isinstance(self.epochs, int) or self.epochs < 1:
-            raise ValueError(f"epochs={self.epochs!r} is invalid: must be a positive integer")
-        if not self.lr > 0:
-            raise ValueError(f"lr={self.lr!r} is invalid: must be > 0")
+    world_model: str = choice("mse", WORLD_MODELS)  # mse: the thesis's regression of the state change; categorical: a distribution per entity
+    hidden: int = integer(128, minimum=1)  # units of each hidden layer
+    lr: float = number(1e-3, low=0, low_open=True)  # Adam
+    batch_size: int = integer(64, minimum=1)
+    epochs: int = integer(1, minimum=1)  # passes over the data after each training episode
+    data: str = choice("buffer", ("buffer", "episode"))  # buffer: every transition so far; episode: the last episode only (the thesis text)
+    capacity: int = integer(100_000, minimum=1)  # replay buffer transitions
+    capture_weight: float = number(30.0, low=0, low_open=True)  # BCE pos_weight of the capture head: a capture is about one step in a hundred
 
 
 class OnlineLearner:

@@ -1,6 +1,8 @@
 """UCT planning as a TorchRL policy: state in, predator 0's action out."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
@@ -8,6 +10,18 @@ from tensordict.utils import NestedKey
 
 from adhoc_torchrl.planning.search import uct_search
 from adhoc_torchrl.planning.types import RolloutPolicy, SearchConfig, Simulator
+from adhoc_torchrl.settings import choice, integer
+
+ROLLOUTS = ("random", "team")
+
+
+@dataclass(frozen=True)
+class PlannerConfig(SearchConfig):
+    """The ``planner`` section: the search's own settings, the rollout moves, root parallelism."""
+
+    rollout: str = choice("random", ROLLOUTS)  # random (the thesis) or team: predator 0 moves as the agent thinks the team would
+    parallel_batch: int = integer(1024, minimum=1)  # root parallelism: trees per state = parallel_batch // states searched
+    min_tree_playouts: int = integer(8, minimum=1)  # ... but no tree with fewer playouts than this
 
 
 class MCTSPolicy(TensorDictModuleBase):
@@ -24,8 +38,8 @@ class MCTSPolicy(TensorDictModuleBase):
     sharing each state's playouts, so that a search steps about
     ``parallel_batch`` states at a time (simulator calls are far cheaper per
     state in big batches) while every tree keeps ``min_tree_playouts``
-    playouts. Rollouts are uniformly random unless a ``rollout_policy`` is
-    given. A single env's decision is thus still one batched search;
+    playouts. Rollouts are uniformly random, or with ``config.rollout="team"``
+    drawn from ``team_rollout`` (the team's way as the agent knows it). A single env's decision is thus still one batched search;
     ``bench/planner.py`` checks that its decisions agree with a one-tree
     search's as often as two one-tree searches agree. It draws from
     ``generator`` if given (an agent's stream), else from its own, seeded by
@@ -35,27 +49,20 @@ class MCTSPolicy(TensorDictModuleBase):
     def __init__(
         self,
         simulator: Simulator,
-        playouts: int = 1000,
-        depth: int = 10,
-        c: float = 10.0,
-        width: int = 8,
-        parallel_batch: int = 1024,
-        min_tree_playouts: int = 8,
+        config: PlannerConfig = PlannerConfig(),
+        team_rollout: RolloutPolicy | None = None,
         seed: int | None = None,
         generator: torch.Generator | None = None,
         device: torch.device | str = "cpu",
         in_key: NestedKey = "positions",
         action_key: NestedKey = "action",
-        rollout_policy: RolloutPolicy | None = None,
     ):
         super().__init__()
-        for name, value in (("parallel_batch", parallel_batch), ("min_tree_playouts", min_tree_playouts)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name}={value!r} is invalid: must be an integer >= 1")
+        if config.rollout == "team" and team_rollout is None:
+            raise ValueError("planner.rollout='team' needs the team's rollout policy (team_rollout)")
         self.simulator = simulator
-        self.rollout_policy = rollout_policy
-        self.config = SearchConfig(playouts=playouts, depth=depth, c=c, width=width)
-        self.parallel_batch, self.min_tree_playouts = parallel_batch, min_tree_playouts
+        self.config = config
+        self.rollout_policy = team_rollout if config.rollout == "team" else None
         if generator is None:
             generator = torch.Generator(device=device)
             generator.manual_seed(seed if seed is not None else int(torch.empty((), dtype=torch.int64).random_()))
@@ -65,7 +72,7 @@ class MCTSPolicy(TensorDictModuleBase):
 
     def trees_for(self, batch: int) -> int:
         """Trees per state when ``batch`` states are searched together."""
-        return max(1, min(self.parallel_batch // max(batch, 1), self.config.playouts // self.min_tree_playouts))
+        return max(1, min(self.config.parallel_batch // max(batch, 1), self.config.playouts // self.config.min_tree_playouts))
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         positions = tensordict.get(self.in_keys[0])

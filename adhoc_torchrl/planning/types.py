@@ -9,6 +9,8 @@ from typing import Callable, Protocol
 
 import torch
 
+from adhoc_torchrl.settings import Settings, integer, number
+
 
 class Simulator(Protocol):
     """A batched, sampled step of the MDP the planning agent acts in.
@@ -37,21 +39,13 @@ RootChoice = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 
 
 @dataclass(frozen=True)
-class SearchConfig:
+class SearchConfig(Settings):
     """UCT settings; defaults are the thesis's (§5.3): 1000 playouts, depth 10, c = 10."""
 
-    playouts: int = 1000
-    depth: int = 10  # steps per playout from the root: the descent, then a rollout
-    c: float = 10.0  # exploration constant
-    width: int = 8  # distinct outcomes kept below one (node, action)
-
-    def __post_init__(self):
-        for name in ("playouts", "depth", "width"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name}={value!r} is invalid: must be an integer >= 1")
-        if not self.c >= 0:
-            raise ValueError(f"c={self.c!r} is invalid: the exploration constant must be >= 0")
+    playouts: int = integer(1000, minimum=1)  # per decision
+    depth: int = integer(10, minimum=1)  # steps per playout, counted from the root: the tree's, then the rollout's
+    c: float = number(10.0, low=0)  # UCT exploration constant
+    width: int = integer(8, minimum=1)  # distinct sampled outcomes kept below one (node, action)
 
 
 @dataclass
