@@ -164,15 +164,14 @@ def thesis_astar(me, dest, blocked, n, tested=None):
     done = {me}
     while heap:
         node = heapq.heappop(heap)
-        if node.cell in done:
-            continue
-        done.add(node.cell)
-        if node.cell == dest:
+        if node.cell == dest:  # the first time it leaves the heap: it was never expanded
             return node.first
-        for a in SCAN:
-            c = move(node.cell, a, n)
-            if open_cell(c):
-                heapq.heappush(heap, Queued(node.steps + 1 + dist(me, c, n), node.steps + 1, c, node.first))
+        if node.cell not in done:
+            done.add(node.cell)
+            steps = node.steps + 1
+            for c in (move(node.cell, a, n) for a in SCAN):
+                if open_cell(c):
+                    heapq.heappush(heap, Queued(steps + dist(me, c, n), steps, c, node.first))
     return None
 
 

@@ -194,7 +194,7 @@ class DQNAgent:
             "egreedy": self.egreedy.state_dict(),
             "updater_counter": getattr(self.updater, "counter", None),
             "transitions": self.buffer[:stored].clone() if stored else None,  # a copy: a view would save all the storage
-            "writer": self.buffer._writer.state_dict(),
+            "writer": self.buffer.writer.state_dict(),
             "generator": self.generator.get_state(),
             "env_steps": self.env_steps,
             "updates": self.updates,
@@ -210,7 +210,7 @@ class DQNAgent:
         self.buffer.empty()
         if state["transitions"] is not None:
             self.buffer.extend(state["transitions"])
-        self.buffer._writer.load_state_dict(state["writer"])
+        self.buffer.writer.load_state_dict(state["writer"])
         self.generator.set_state(state["generator"])
         self.env_steps = int(state["env_steps"])
         self.updates = int(state["updates"])

@@ -108,8 +108,18 @@ def greedy(
     *,
     cell_order: Sequence[int] = NEIGHBOUR_ORDER,
 ) -> torch.Tensor:
-    """Greedy predators (SPEC.md §2): head for the nearest free cell next to the prey,
-    the first in ``cell_order`` among equally near ones."""
+    """Greedy predators (SPEC.md §2), each on its own:
+
+    1. next to the prey: step into it (blocked unless the prey has moved away);
+    2. else the target is the nearest of the prey's free neighbour cells, the
+       first in ``cell_order`` among equally near ones; no free one: random;
+    3. step along the axis with the larger gap to the target (ties: y), or along
+       the other if that cell is taken; both taken (or no step on an axis that
+       is aligned or exactly half-way round): random.
+
+    Step 3 is read from two tables of first and second choices per (cell,
+    target) pair (``_greedy_choices``), so the rule is a few gathers per step.
+    """
     tables = torus_tables(size, positions.device)
     batch = positions.shape[0]
     random = _random_moves(batch, positions.device, generator)  # [4, B]
@@ -140,7 +150,9 @@ def _assign(predators: torch.Tensor, cells: torch.Tensor, tables: TorusTables) -
     """Repeatedly the predator whose nearest remaining prey-neighbour cell is
     farthest (ties: lower index) takes that cell (ties: the first in ``cells``).
 
-    predators [4, B], cells [4 cells, B] flat ids -> cell index [4, B].
+    predators [4, B], cells [4 cells, B] flat ids -> cell index [4, B]. Four
+    rounds over all worlds at once: a taken cell and a served predator are
+    masked with a distance no real one reaches.
     """
     dist = tables.dist(cells.unsqueeze(1), predators.unsqueeze(0))  # [4 cells, 4 pred, B]
     big = 4 * tables.size + 1
@@ -167,7 +179,15 @@ def aware(
     held_destination: str = HELD_DESTINATION[0],
     path: str = PATHS[0],
 ) -> torch.Tensor:
-    """Teammate-aware predators (SPEC.md §2): assigned destinations, then a path there.
+    """Teammate-aware predators (SPEC.md §2), as a team:
+
+    1. the four cells around the prey are handed out one at a time: every
+       unassigned predator's nearest remaining cell is found, and the predator
+       whose nearest cell is farthest takes it (ties: lower index; cells in
+       ``cell_order``), so the worst-placed predator is served first;
+    2. a predator on its cell steps into the prey;
+    3. otherwise it takes the first step of a path to its cell around every
+       other entity; no path at all: a random move.
 
     ``held_destination``: a destination another predator stands on is approached
     as if free (``approach``, the thesis code: whoever holds it is no obstacle) or

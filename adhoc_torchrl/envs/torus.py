@@ -133,6 +133,11 @@ class TorusTables:
 
 @lru_cache(maxsize=None)
 def _tables_on(size: int, device: torch.device) -> TorusTables:
+    """Build the tables of one torus. Each replaces arithmetic the rules would
+    otherwise repeat on every call: ``moves`` the add-and-wrap of a move (one
+    gather for ``step``), ``coords16`` the split of an id into x and y,
+    ``offsets`` the signed shortest offset of a raw coordinate difference
+    (which avoids an integer remainder, slow on these tiny tensors)."""
     n = size
     half = (n - 1) // 2
     ids = torch.arange(n * n)

@@ -111,10 +111,9 @@ class Experiment:
         seconds = time.perf_counter() - began
         score = summarize(steps, self.cfg.world.max_steps, self.cfg.eval.confidence)
         if self.logger is not None:
-            for name in ("mean", "low", "high", "capped"):
-                self.logger.log_scalar(f"eval/{name}", getattr(score, name), after_episodes)
-            self.logger.log_scalar("time/eval_seconds", seconds, after_episodes)
-            self.logger.log_scalar("time/eval_ms_per_step", 1e3 * seconds / max(int(steps.max()), 1), after_episodes)
+            scores = {f"eval/{name}": getattr(score, name) for name in ("mean", "low", "high", "capped")}
+            times = {"time/eval_seconds": seconds, "time/eval_ms_per_step": 1e3 * seconds / max(int(steps.max()), 1)}
+            self.logger.log_metrics(scores | times, after_episodes)
         return {"after_episodes": after_episodes, **score.as_dict(), "seconds": seconds, "steps": steps.tolist()}
 
     def train_episode(self) -> dict[str, float]:
@@ -156,8 +155,7 @@ class Experiment:
                 metrics = self.train_episode()
                 self.episode += 1
                 if self.logger is not None:
-                    for name, value in metrics.items():
-                        self.logger.log_scalar(name, value, self.episode)
+                    self.logger.log_metrics(metrics, self.episode)
                 if self.episode in self.schedule:
                     self.evaluations.append(self.evaluate(self.episode))
                     write_json_atomic(self.run_dir / "results.json", self.results())

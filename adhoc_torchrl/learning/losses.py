@@ -1,7 +1,9 @@
 """TorchRL losses of the learned models, read straight from replay-buffer batches.
 
-Each returns a TensorDict of ``"loss_*"`` scalars to be summed and minimised;
-the keys it reads are configurable with ``set_keys`` and listed by ``in_keys``.
+Each runs its model as a ``TensorDictModule`` on the batch (the model reads its
+``in_keys`` and writes its ``out_keys``) and compares the output with the
+observed targets, whose keys are configurable with ``set_keys``; it returns a
+TensorDict of ``"loss_*"`` scalars to be summed and minimised.
 """
 from __future__ import annotations
 
@@ -22,7 +24,6 @@ class TeammateLoss(LossModule):
 
     @dataclass
     class _AcceptedKeys:
-        positions: NestedKey = "positions"
         teammate_action: NestedKey = ("next", "teammate_action")
 
     default_keys = _AcceptedKeys
@@ -34,13 +35,13 @@ class TeammateLoss(LossModule):
 
     @property
     def in_keys(self) -> list[NestedKey]:
-        return [self.tensor_keys.positions, self.tensor_keys.teammate_action]
+        return [*self.teammate_model.in_keys, self.tensor_keys.teammate_action]
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         pass
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        logits = self.teammate_model.logits(tensordict.get(self.tensor_keys.positions))  # [n, 3, 4]
+        logits = self.teammate_model(tensordict).get(self.teammate_model.out_keys[0])  # [n, 3, 4]
         actions = tensordict.get(self.tensor_keys.teammate_action)  # [n, 3]
         return TensorDict(loss_teammate=F.cross_entropy(logits.flatten(0, -2), actions.flatten()))
 
@@ -54,7 +55,6 @@ class _WorldModelLoss(LossModule):
     @dataclass
     class _AcceptedKeys:
         positions: NestedKey = "positions"
-        joint_action: NestedKey = "joint_action"
         next_positions: NestedKey = ("next", "positions")
         terminated: NestedKey = ("next", "terminated")
 
@@ -70,19 +70,21 @@ class _WorldModelLoss(LossModule):
     @property
     def in_keys(self) -> list[NestedKey]:
         keys = self.tensor_keys
-        return [keys.positions, keys.joint_action, keys.next_positions, keys.terminated]
+        model_keys = [*self.world_model.in_keys, *self.world_model.capture_head.in_keys]
+        return list(dict.fromkeys([*model_keys, keys.positions, keys.next_positions, keys.terminated]))
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         pass
 
     def _capture_loss(self, tensordict: TensorDictBase) -> torch.Tensor:
-        logits = self.world_model.capture_head.logits(tensordict.get(self.tensor_keys.next_positions))  # [n]
+        head = self.world_model.capture_head
+        logits = head(tensordict).get(head.out_keys[0])  # [n]
         target = tensordict.get(self.tensor_keys.terminated).reshape(logits.shape).float()
         return F.binary_cross_entropy_with_logits(logits, target, pos_weight=self.capture_weight)
 
-    def _inputs(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        keys = self.tensor_keys
-        return tensordict.get(keys.positions), tensordict.get(keys.joint_action), tensordict.get(keys.next_positions)
+    def _output(self, tensordict: TensorDictBase) -> torch.Tensor:
+        """The world model's trained output on the batch."""
+        return self.world_model(tensordict).get(self.world_model.out_keys[0])
 
 
 class MSEWorldModelLoss(_WorldModelLoss):
@@ -91,8 +93,8 @@ class MSEWorldModelLoss(_WorldModelLoss):
     out_keys = ["loss_delta", "loss_capture"]
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        positions, joint_action, next_positions = self._inputs(tensordict)
-        predicted = self.world_model.raw_output(positions, joint_action)  # [n, 5, 2]
+        predicted = self._output(tensordict)  # [n, 5, 2]
+        positions, next_positions = tensordict.get(self.tensor_keys.positions), tensordict.get(self.tensor_keys.next_positions)
         target = displacement(positions, next_positions, self.world_model.size).float()
         return TensorDict(loss_delta=F.mse_loss(predicted, target), loss_capture=self._capture_loss(tensordict))
 
@@ -103,8 +105,8 @@ class CategoricalWorldModelLoss(_WorldModelLoss):
     out_keys = ["loss_displacement", "loss_capture"]
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        positions, joint_action, next_positions = self._inputs(tensordict)
-        logits = self.world_model.raw_output(positions, joint_action)  # [n, 5 entities, 5 classes]
+        logits = self._output(tensordict)  # [n, 5 entities, 5 classes]
+        positions, next_positions = tensordict.get(self.tensor_keys.positions), tensordict.get(self.tensor_keys.next_positions)
         target = displacement_class(positions, next_positions, self.world_model.size)  # [n, 5]
         return TensorDict(
             loss_displacement=F.cross_entropy(logits.flatten(0, -2), target.flatten()),

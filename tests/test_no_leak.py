@@ -1,0 +1,161 @@
+"""No leak: the ``mcts`` agent plans over its learned models only.
+
+While a planner search runs, the true rules (the transition, the capture test,
+the move resolution) and the hand-coded team policies must not be called. The
+env itself steps the real world with them, so the guard fires only for calls
+made from inside ``uct_search``.
+
+Every module of the package that holds one of those functions under some name
+(``from ... import transition``) gets the guarded version, as does the team
+registry that ``make_team`` draws from; ``plastic`` and ``plastic_nn``, which
+plan over the true rules by design, are the positive controls: the same guard
+must fire for them, or it proves nothing.
+"""
+from __future__ import annotations
+
+import sys
+from collections import Counter
+from functools import wraps
+
+import pytest
+
+from adhoc_torchrl.envs import rules, teams
+from adhoc_torchrl.experiment.protocol import Experiment
+from adhoc_torchrl.planning import search
+from conftest import compose_config
+
+FAST = (
+    "world='5'",
+    "eval.episodes=4",
+    "planner.playouts=8",
+    "world.max_steps=20",
+    "train.evaluate_after=[1,2]",
+    "logger.tensorboard=false",
+)
+
+TRUE_RULES = {
+    name: getattr(rules, name) for name in ("transition", "captured", "captured_ids", "apply_moves", "apply_moves_ids")
+}
+TRUE_TEAM = {name: getattr(teams, name) for name in ("greedy", "aware", "make_team")}
+
+
+class Leak(AssertionError):
+    """A true rule or team policy was called from inside a planner search."""
+
+
+class Guard:
+    """Counts calls of the guarded functions inside and outside a search; raises on
+    a call inside one when ``raising`` is set."""
+
+    def __init__(self):
+        self.depth = 0
+        self.searches = 0
+        self.raising = True
+        self.inside: Counter[str] = Counter()
+        self.outside: Counter[str] = Counter()
+        self.patched: set[tuple[str, str]] = set()
+
+    def searching(self, function):
+        @wraps(function)
+        def flagged(*args, **kwargs):
+            self.depth += 1
+            self.searches += 1
+            try:
+                return function(*args, **kwargs)
+            finally:
+                self.depth -= 1
+
+        return flagged
+
+    def forbidden(self, name, function):
+        @wraps(function)
+        def guarded(*args, **kwargs):
+            if self.depth > 0:
+                self.inside[name] += 1
+                if self.raising:
+                    raise Leak(f"{name} called from inside a planner search")
+            else:
+                self.outside[name] += 1
+            return function(*args, **kwargs)
+
+        return guarded
+
+
+@pytest.fixture
+def guard(monkeypatch):
+    """Install the guard in every loaded module of the package that holds a guarded
+    function or ``uct_search``, and in the team registry."""
+    guard = Guard()
+    replacements = {id(search.uct_search): ("uct_search", guard.searching(search.uct_search))}
+    for name, function in {**TRUE_RULES, **TRUE_TEAM}.items():
+        replacements[id(function)] = (name, guard.forbidden(name, function))
+    for module_name, module in list(sys.modules.items()):
+        if module is None or not (module_name == "adhoc_torchrl" or module_name.startswith("adhoc_torchrl.")):
+            continue
+        for attr, value in list(vars(module).items()):
+            if id(value) in replacements and replacements[id(value)][1] is not value:
+                monkeypatch.setattr(module, attr, replacements[id(value)][1])
+                guard.patched.add((module_name, attr))
+    for name in list(teams.TEAMS):
+        monkeypatch.setitem(teams.TEAMS, name, replacements[id(TRUE_TEAM[name])][1])
+    return guard
+
+
+def play(tmp_path, *overrides) -> dict:
+    """Training episodes and the evaluations after them, built after the guard is in."""
+    return Experiment(compose_config(*overrides, *FAST), tmp_path).run()
+
+
+def test_the_guard_patches_every_holder(guard):
+    expected = {
+        ("adhoc_torchrl.planning.simulators", "transition"),
+        ("adhoc_torchrl.envs.pursuit_env", "transition"),
+        ("adhoc_torchrl.envs.rules", "transition"),
+        ("adhoc_torchrl.envs.rules", "captured_ids"),
+        ("adhoc_torchrl.envs.teams", "greedy"),
+        ("adhoc_torchrl.envs.teams", "aware"),
+        ("adhoc_torchrl.planning.policy", "uct_search"),
+        ("adhoc_torchrl.planning.search", "uct_search"),
+    }
+    assert expected <= guard.patched, expected - guard.patched
+    assert all(hasattr(getattr(sys.modules[m], a), "__wrapped__") for m, a in guard.patched)
+    assert all(hasattr(policy, "__wrapped__") for policy in teams.TEAMS.values())
+
+
+@pytest.mark.parametrize("world_model", ["mse", "categorical"])
+@pytest.mark.parametrize("rollout", ["random", "team"])
+def test_mcts_never_reads_the_true_rules_or_team(guard, tmp_path, world_model, rollout):
+    results = play(tmp_path, "agent=mcts", f"learner.world_model={world_model}", f"planner.rollout={rollout}")
+    assert not guard.inside, dict(guard.inside)
+    assert results["trained_episodes"] == 2 and len(results["evaluations"]) == 2
+    # Not vacuous: the planner searched, and the env stepped the real world through
+    # the guarded functions (outside any search) while it did.
+    assert guard.searches > 0
+    assert guard.outside["transition"] > 0 and guard.outside["captured_ids"] > 0
+    assert guard.outside["greedy"] > 0
+
+
+@pytest.mark.parametrize("team", ["greedy", "aware"])
+def test_guard_fires_for_plastic_on_its_true_team(guard, tmp_path, team):
+    # plastic samples its teammates from the true team first, so the team's rule trips it.
+    with pytest.raises(Leak, match=f"{team} called from inside a planner search"):
+        play(tmp_path, "agent=plastic", f"team={team}")
+
+
+def test_guard_fires_for_plastic_nn_on_the_true_rules(guard, tmp_path):
+    # plastic_nn's teammates are learned; its dynamics are the true transition.
+    with pytest.raises(Leak, match="transition called from inside a planner search"):
+        play(tmp_path, "agent=plastic_nn")
+
+
+def test_each_guarded_function_is_seen_inside_the_true_simulators(guard, tmp_path):
+    """With raising off, the true simulators' calls are all counted: the team, the
+    transition and the capture test inside it (for plastic); the transition but no
+    team for plastic_nn, whose teammates are learned."""
+    guard.raising = False
+    play(tmp_path / "plastic", "agent=plastic", "planner.rollout=team")
+    assert guard.inside["greedy"] > 0 and guard.inside["transition"] > 0
+    assert guard.inside["captured_ids"] >= guard.inside["transition"] and guard.inside["apply_moves_ids"] > 0
+    guard.inside.clear()
+    play(tmp_path / "plastic_nn", "agent=plastic_nn")
+    assert guard.inside["transition"] > 0 and guard.inside["greedy"] == 0
