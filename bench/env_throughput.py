@@ -84,6 +84,8 @@ def main() -> None:
     torch.set_num_threads(1)  # small tensors: a second thread costs more in sync than it gives
 
     kinds = ["env", "rules", "greedy", "aware"]
+    print("aware's x ref compares two algorithms as well as batching: the batched team reads the thesis "
+          "path search from its table, the reference runs the thesis's A* for every predator")
     header = f"{'N':>3} {'B':>5} | " + " | ".join(f"{k:>6} steps/s  x ref" for k in kinds)
     print(header)
     print("-" * len(header))

@@ -58,6 +58,8 @@ def parse_args() -> argparse.Namespace:
 def main() -> None:
     args = parse_args()
     torch.set_num_threads(1)
+    regime = "each update on the last episode alone" if args.data == "episode" else "each update on every transition so far"
+    print(f"data regime: {args.data} ({regime}; the protocol's default is learner.data=buffer)")
     print(f"data={args.data} batch_size={args.batch_size} capture_weight={args.capture_weight} max_steps={args.max_steps} seed={args.seed} "
           f"held_out={args.held_out} episodes")
     print(" ".join(format(name, f"{spec[0]}{width}") for name, width, spec in COLUMNS))

@@ -35,7 +35,7 @@ from sequential_uct import sequential_uct  # noqa: E402
 
 from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner  # noqa: E402
 from play import random_play  # noqa: E402
-from adhoc_torchrl.planning.policy import MCTSPolicy  # noqa: E402
+from adhoc_torchrl.planning.policy import MCTSPolicy, PlannerConfig  # noqa: E402
 from adhoc_torchrl.planning.search import uct_search  # noqa: E402
 from adhoc_torchrl.planning.types import SearchConfig  # noqa: E402
 from adhoc_torchrl.planning.simulators import learned_simulator, plastic_simulator  # noqa: E402
@@ -107,7 +107,7 @@ def learned(size: int):
 
 def bench(name: str, simulator, models, size: int, states: torch.Tensor, config: SearchConfig, args) -> dict:
     batch = states.shape[0]
-    policy = MCTSPolicy(simulator, playouts=config.playouts, depth=config.depth, c=config.c, width=config.width)
+    policy = MCTSPolicy(simulator, config)
     trees_b100, trees_b1 = policy.trees_for(batch), policy.trees_for(1)
     g = lambda seed: torch.Generator().manual_seed(seed)  # noqa: E731
     row = dict(N=size, sim=name)
@@ -151,8 +151,12 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     sizes = args.sizes or ([5, 10] if args.quick else [5, 10, 20])
-    config = SearchConfig(playouts=args.playouts or (100 if args.quick else 1000), depth=args.depth)
+    config = PlannerConfig(playouts=args.playouts or (100 if args.quick else 1000), depth=args.depth)
     print(f"{config}, torch threads {torch.get_num_threads()}; times in ms per decision", flush=True)
+    print("true: the rules and the greedy team; learned: a categorical world model and a teammate model "
+          "(10 epochs on 200 random-play episodes). b1 searches one state as many shallow trees "
+          f"(MCTSPolicy's root parallelism: {MCTSPolicy(None, config).trees_for(1)} "
+          "trees sharing the playouts); b100 as parallel_batch // 100 trees per state", flush=True)
 
     header = None
     for size in sizes:
