@@ -73,10 +73,11 @@ def test_capture_head_beats_an_input_blind_head_on_held_out_states(kind):
     shuffled.set(("next", "terminated"), train["next", "terminated"][order])
     blind = trained_head(shuffled, kind, seed=0)
 
-    # Measured over training seeds 10-14 (mse) and 10-12 (categorical): recall and
-    # precision 1.0 on held-out episodes and on the near-capture states; the head
-    # trained on shuffled labels 0.0 and 0.0 on both (a constant head at the base
-    # rate would score about 0.02 precision).
+    # Measured with play seeds 10-14 / 100-104 and learner seeds 0-4, both world
+    # models: recall and precision 1.0 on the held-out episodes and on the
+    # near-capture states; the head trained on shuffled labels 0.0 and 0.0 on both
+    # (a constant head at the base rate would score about 0.02 precision). A head
+    # that counted three sides as a capture would score 0.5 precision on ``near``.
     for positions, truth in ((held["next", "positions"], held_truth), (near, near_truth)):
         recall, precision = recall_precision(head.captured(positions), truth)
         assert recall > 0.95 and precision > 0.95, (recall, precision)

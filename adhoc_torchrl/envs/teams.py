@@ -8,6 +8,9 @@ generator they are handed, so runs are reproducible.
 By default the rules are the thesis code's (SPEC.md §2), the code that produced
 its table; each point where the thesis text or an earlier reading differs is a
 keyword option (``make_team`` and ``conf/team/*.yaml`` name them).
+
+Both rules and their options stay in one module (past 250 lines): they share the
+scan of the prey's cells, the first-minimum trick, the fallbacks and the tables.
 """
 from __future__ import annotations
 

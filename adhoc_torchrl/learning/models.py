@@ -12,6 +12,9 @@
 The planner uses ``TeammateModel.action_probs`` / ``sample_actions`` and
 ``sample_next`` of either world model; these run without autograd and loop
 over nothing but the five entities.
+
+The four share the MLP builder, the feature and sampling helpers and the
+conflict repair, so they stay in one module (past 250 lines).
 """
 from __future__ import annotations
 
