@@ -81,7 +81,7 @@ def test_parallel_launcher_sweep_and_its_report(tmp_path):
 
     assert report([str(sweep), "--out", str(tmp_path / "report")]) == 0
     rows = (tmp_path / "report" / "report.csv").read_text().strip().splitlines()
-    assert rows[0].startswith("agent,team,world,after_episodes,mean") and len(rows) == 1 + 2 * 2
+    assert rows[0].startswith("agent,team,world,variant,seed,after_episodes,mean") and len(rows) == 1 + 2 * 2
     table = (tmp_path / "report" / "report.md").read_text()
     assert "| greedy | 5 | handcoded |" in table and "| greedy | 5 | random |" in table
     chart = tmp_path / "report" / "chart_greedy_5.png"

@@ -134,6 +134,7 @@ class Experiment:
             "learns": self.agent.learns,
             "trained_episodes": self.episode,
             "start_states_sha1": hashlib.sha1(self.starts.numpy().tobytes()).hexdigest(),
+            "config": self.config,
             "evaluations": self.evaluations,
         }
 

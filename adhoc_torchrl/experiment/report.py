@@ -2,100 +2,198 @@
 
     python -m adhoc_torchrl.experiment.report outputs/multirun/2026-12-13/10-00-00 [--out DIR]
 
-Reads every ``results.json`` below the directory and writes ``report.md`` and
-``report.csv`` (agent x team x world x checkpoint: mean steps to capture, 90%
-interval, capped count) and one bar chart per team and world size
-(``chart_<team>_<world>.png``: steps to capture after each checkpoint, one bar
-per agent, interval whiskers).
+Reads every ``results.json`` below the directory. Runs are grouped by their whole
+config except ``seed`` (``results.json`` carries it; older runs are read from
+``.hydra/config.yaml``): the runs of one group are seeds of one experiment, and
+are aggregated (mean over seeds of each seed's mean, the standard deviation
+across seeds, the seed count). Where one (agent, team, world) holds groups whose
+configs differ in anything else, each is a row of its own, named by the keys
+that differ. A results file that cannot be read is skipped with a one-line
+warning naming it.
+
+Writes ``report.md`` (one row per group and checkpoint), ``report.csv`` (one
+row per seed and checkpoint, with the ``seed`` and the differing settings) and
+one bar chart per team and world size (``chart_<team>_<world>.png``: one bar per
+group, every agent in the same colour on every chart, 90% whiskers and n).
 """
 from __future__ import annotations
 
 import argparse
 import csv
 import json
+import math
 import sys
 from pathlib import Path
 
 AGENT_ORDER = ["mcts", "plastic", "plastic_nn", "dqn", "handcoded", "random"]
-COLUMNS = ["agent", "team", "world", "after_episodes", "mean", "low", "high", "capped", "episodes"]
+COLOURS = dict(zip(AGENT_ORDER, ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#7f7f7f", "#8c564b"]))
+HATCHES = ["", "//", "..", "xx"]
+COLUMNS = ["agent", "team", "world", "variant", "seed", "after_episodes", "mean", "low", "high", "capped", "episodes",
+           "confidence"]
+NOT_THE_EXPERIMENT = ("seed", "threads", "logger.")  # what may differ between the seeds of one experiment
 
 
 class ReportError(ValueError):
     """A directory that holds no usable results; the message is one line."""
 
 
+def _flat(config: dict, prefix: str = "") -> dict:
+    flat = {}
+    for key, value in config.items():
+        if isinstance(value, dict):
+            flat.update(_flat(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = json.dumps(value) if isinstance(value, list) else value
+    return flat
+
+
+def _config(path: Path, results: dict) -> dict:
+    """The run's resolved config, flat, without what does not define the experiment."""
+    config = results.get("config")
+    if config is None:
+        saved = path.parent / ".hydra" / "config.yaml"
+        if saved.exists():
+            from omegaconf import OmegaConf
+
+            config = OmegaConf.to_container(OmegaConf.load(saved), resolve=False)
+    flat = _flat(config or {})
+    return {k: v for k, v in flat.items() if not k.startswith(NOT_THE_EXPERIMENT) and not k.startswith("hydra.")}
+
+
+def _read(path: Path) -> list[dict]:
+    """One row per checkpoint of the run at ``path``; ValueError (one line) if it is not a results file."""
+    try:
+        results = json.loads(path.read_bytes().decode("utf-8"))
+        config = _config(path, results)
+        rows = []
+        for evaluation in results["evaluations"]:
+            row = {"agent": str(results["agent"]), "team": str(results["team"]), "world": int(results["world"]),
+                   "seed": int(results.get("seed", 0)), "after_episodes": int(evaluation["after_episodes"]),
+                   "config": config}
+            for key in ("mean", "low", "high"):
+                row[key] = float(evaluation[key])
+            row["capped"], row["episodes"] = int(evaluation["capped"]), int(evaluation["episodes"])
+            row["confidence"] = float(evaluation.get("confidence", 0.9))
+            if not all(math.isfinite(row[k]) for k in ("mean", "low", "high")):
+                raise ValueError("a score is not a finite number")
+            rows.append(row)
+        return rows
+    except (UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ValueError(f"not readable as JSON ({type(error).__name__})") from None
+    except (KeyError, TypeError, ValueError, AttributeError) as error:
+        raise ValueError(f"not a results file of this project ({type(error).__name__}: {error})") from None
+
+
 def collect(root: Path) -> list[dict]:
-    """One row per (run, checkpoint), sorted for reading."""
+    """One row per (run, checkpoint), each with its ``variant`` (the settings that set its
+    group apart within its agent, team and world; "" where there is one group), sorted."""
     rows = []
     for path in sorted(root.rglob("results.json")):
         try:
-            results = json.loads(path.read_text())
-            for evaluation in results["evaluations"]:
-                rows.append({
-                    "agent": results["agent"], "team": results["team"], "world": int(results["world"]),
-                    **{k: evaluation[k] for k in COLUMNS[3:]},
-                })
-        except (json.JSONDecodeError, KeyError, TypeError) as error:
-            raise ReportError(f"{path} is not a results file of this project ({error})") from None
+            rows.extend(_read(path))
+        except ValueError as error:
+            print(f"warning: skipped {path}: {error}", file=sys.stderr)
     if not rows:
         raise ReportError(f"no results.json under {root}")
+    cells: dict[tuple, list[dict]] = {}
+    for row in rows:
+        cells.setdefault((row["agent"], row["team"], row["world"]), []).append(row)
+    for cell_rows in cells.values():
+        configs = [row["config"] for row in cell_rows]
+        keys = sorted({k for c in configs for k in c})
+        differ = [k for k in keys if len({json.dumps(c.get(k), sort_keys=True) for c in configs}) > 1]
+        for row in cell_rows:
+            row["variant"] = " ".join(f"{k}={row['config'].get(k)}" for k in differ)
     rank = {name: i for i, name in enumerate(AGENT_ORDER)}
-    rows.sort(key=lambda r: (r["team"], r["world"], rank.get(r["agent"], len(rank)), r["agent"], r["after_episodes"]))
+    rows.sort(key=lambda r: (r["team"], r["world"], rank.get(r["agent"], len(rank)), r["agent"], r["variant"],
+                             r["after_episodes"], r["seed"]))
     return rows
+
+
+def aggregate(rows: list[dict]) -> list[dict]:
+    """One row per (agent, team, world, variant, checkpoint) over its seeds: ``mean`` the
+    mean of the seeds' means, ``spread`` their standard deviation (0 for one seed),
+    ``seeds`` the count; one seed keeps its own interval."""
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["agent"], r["team"], r["world"], r["variant"], r["after_episodes"]), []).append(r)
+    out = []
+    for (agent, team, world, variant, after), group in groups.items():
+        means = [r["mean"] for r in group]
+        mean = sum(means) / len(means)
+        spread = math.sqrt(sum((m - mean) ** 2 for m in means) / (len(means) - 1)) if len(means) > 1 else 0.0
+        out.append({"agent": agent, "team": team, "world": world, "variant": variant, "after_episodes": after,
+                    "mean": mean, "spread": spread, "seeds": len(group), "low": group[0]["low"],
+                    "high": group[0]["high"], "capped": sum(r["capped"] for r in group),
+                    "episodes": sum(r["episodes"] for r in group), "confidence": group[0]["confidence"]})
+    return out
 
 
 def write_csv(rows: list[dict], path: Path) -> None:
     with path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=COLUMNS)
+        writer = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore", lineterminator="\n")
         writer.writeheader()
         writer.writerows(rows)
 
 
-def markdown(rows: list[dict]) -> str:
-    checkpoints = sorted({r["after_episodes"] for r in rows})
+def _cell(r: dict) -> str:
+    if r["seeds"] > 1:
+        return f"{r['mean']:.1f} ± {r['spread']:.1f} (n = {r['seeds']} seeds, {r['capped']} capped)"
+    if r["episodes"] < 2:
+        return f"{r['mean']:.1f} (one episode: no interval; {r['capped']} capped)"
+    return f"{r['mean']:.1f} [{r['low']:.1f}, {r['high']:.1f}] ({r['capped']})"
+
+
+def markdown(summary: list[dict]) -> str:
+    checkpoints = sorted({r["after_episodes"] for r in summary})
+    level = f"{summary[0]['confidence']:.0%}"
     lines = [
-        "Mean steps to capture (lower is better), 90% t-interval, capped episodes in parentheses.",
+        f"Mean steps to capture (lower is better). One seed: {level} t-interval over its episodes, capped "
+        "episodes in parentheses. Several seeds: the mean over seeds ± the standard deviation across seeds.",
         "",
-        "| team | world | agent | " + " | ".join(f"after {c}" for c in checkpoints) + " |",
-        "| --- | ---: | --- | " + " | ".join("---:" for _ in checkpoints) + " |",
+        "| team | world | agent | variant | " + " | ".join(f"after {c}" for c in checkpoints) + " |",
+        "| --- | ---: | --- | --- | " + " | ".join("---:" for _ in checkpoints) + " |",
     ]
-    groups: dict[tuple, dict] = {}
-    for r in rows:
-        groups.setdefault((r["team"], r["world"], r["agent"]), {})[r["after_episodes"]] = r
-    for (team, world, agent), by_checkpoint in groups.items():
-        cells = []
-        for c in checkpoints:
-            r = by_checkpoint.get(c)
-            cells.append("" if r is None else f"{r['mean']:.1f} [{r['low']:.1f}, {r['high']:.1f}] ({r['capped']})")
-        lines.append(f"| {team} | {world} | {agent} | " + " | ".join(cells) + " |")
+    rows: dict[tuple, dict] = {}
+    for r in summary:
+        rows.setdefault((r["team"], r["world"], r["agent"], r["variant"]), {})[r["after_episodes"]] = r
+    for (team, world, agent, variant), by_checkpoint in rows.items():
+        cells = ["" if c not in by_checkpoint else _cell(by_checkpoint[c]) for c in checkpoints]
+        lines.append(f"| {team} | {world} | {agent} | {variant or '-'} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
-def charts(rows: list[dict], out: Path) -> list[Path]:
+def charts(summary: list[dict], out: Path) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     written = []
-    for team, world in sorted({(r["team"], r["world"]) for r in rows}):
-        group = [r for r in rows if r["team"] == team and r["world"] == world]
-        agents = list(dict.fromkeys(r["agent"] for r in group))
+    for team, world in sorted({(r["team"], r["world"]) for r in summary}):
+        group = [r for r in summary if r["team"] == team and r["world"] == world]
+        bars = list(dict.fromkeys((r["agent"], r["variant"]) for r in group))
         checkpoints = sorted({r["after_episodes"] for r in group})
-        width = 0.8 / len(agents)
+        width = 0.8 / len(bars)
         fig, ax = plt.subplots(figsize=(max(5.0, 1.6 + 1.6 * len(checkpoints)), 3.6))
-        for i, agent in enumerate(agents):
-            by_checkpoint = {r["after_episodes"]: r for r in group if r["agent"] == agent}
-            xs = [j + (i - (len(agents) - 1) / 2) * width for j, c in enumerate(checkpoints) if c in by_checkpoint]
+        for i, (agent, variant) in enumerate(bars):
+            by_checkpoint = {r["after_episodes"]: r for r in group if (r["agent"], r["variant"]) == (agent, variant)}
             picked = [by_checkpoint[c] for c in checkpoints if c in by_checkpoint]
-            means = [r["mean"] for r in picked]
-            errors = [[r["mean"] - r["low"] for r in picked], [r["high"] - r["mean"] for r in picked]]
-            ax.bar(xs, means, width, yerr=errors, capsize=3, label=agent)
+            xs = [j + (i - (len(bars) - 1) / 2) * width for j, c in enumerate(checkpoints) if c in by_checkpoint]
+            low = [r["mean"] - (r["low"] if r["seeds"] == 1 else r["mean"] - r["spread"]) for r in picked]
+            high = [(r["high"] if r["seeds"] == 1 else r["mean"] + r["spread"]) - r["mean"] for r in picked]
+            n = picked[0]["seeds"]
+            label = f"{agent}{' ' + variant if variant else ''} (n = {n} seed{'s' if n > 1 else ''})"
+            variants_before = sum(1 for other, _ in bars[:i] if other == agent)  # the agent's colour, a hatch per variant
+            ax.bar(xs, [r["mean"] for r in picked], width, yerr=[low, high], capsize=3, label=label,
+                   color=COLOURS.get(agent), hatch=HATCHES[variants_before % len(HATCHES)], edgecolor="white")
         ax.set_xticks(range(len(checkpoints)), [str(c) for c in checkpoints])
         ax.set_xlabel("training episodes")
         ax.set_ylabel("steps to capture")
-        ax.set_title(f"{team} teammates, {world}x{world} world")
-        ax.legend(fontsize="small")
+        level = f"{group[0]['confidence']:.0%}"
+        ax.set_title(f"{team} teammates, {world}x{world} world\nwhiskers: {level} interval (one seed) or ±1 sd over seeds",
+                     fontsize="small")
+        ax.legend(fontsize="x-small")
         fig.tight_layout()
         path = out / f"chart_{team}_{world}.png"
         fig.savefig(path, dpi=120)
@@ -119,9 +217,10 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or args.multirun
     out.mkdir(parents=True, exist_ok=True)
     write_csv(rows, out / "report.csv")
-    table = markdown(rows)
+    summary = aggregate(rows)
+    table = markdown(summary)
     (out / "report.md").write_text(table)
-    written = charts(rows, out)
+    written = charts(summary, out)
     print(table)
     print(f"wrote {out / 'report.md'}, {out / 'report.csv'} and {len(written)} charts")
     return 0
