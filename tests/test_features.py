@@ -28,8 +28,14 @@ def test_thesis_example():
     assert predator_features(THESIS, 5)[0, 1].tolist() == [1, 0, 0, 2, -2, 0, 1, -2]
 
 
-def test_thesis_example_is_the_first_teammate_row():
-    assert torch.equal(teammate_features(THESIS, 5)[0, 0], predator_features(THESIS, 5)[0, 1])
+def test_every_row_of_the_thesis_state_worked_by_hand():
+    # Offsets on the 5x5 torus lie in [-2, 2]; nearest first, ties by lower index.
+    predator_0 = [0, 2, -1, -1, -1, 2, 2, 2]  # from (0, 0): prey (0, 2); p2 (-1, -1) d2, p1 (-1, 2) d3, p3 (2, 2) d4
+    teammate_1 = [1, 0, 0, 2, -2, 0, 1, -2]  # the thesis's own example
+    teammate_2 = [1, -2, 1, 1, 0, -2, -2, -2]  # from (4, 4): p0 (1, 1) and p1 (0, -2) tie at 2, p0 first; p3 d4
+    teammate_3 = [-2, 0, 2, 0, -2, -2, 2, 2]  # from (2, 2): p1 (2, 0) d2; p0 and p2 tie at 4, p0 first
+    assert predator_features(THESIS, 5).tolist() == [[predator_0, teammate_1, teammate_2, teammate_3]]
+    assert teammate_features(THESIS, 5).tolist() == [[teammate_1, teammate_2, teammate_3]]
 
 
 def test_equal_distances_go_by_index():

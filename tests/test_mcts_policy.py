@@ -1,3 +1,6 @@
+import itertools
+from collections import Counter
+
 import pytest
 import torch
 from tensordict import TensorDict
@@ -10,23 +13,97 @@ from adhoc_torchrl.planning.simulators import (
     plastic_nn_simulator,
     plastic_simulator,
 )
-from adhoc_torchrl.envs.teams import greedy
-from adhoc_torchrl.envs.rules import captured, sample_start_positions, transition
+import reference as ref
+from adhoc_torchrl.envs.teams import greedy, make_team
+from adhoc_torchrl.envs.rules import captured, sample_start_positions
 
 
 def _gen(seed: int) -> torch.Generator:
     return torch.Generator().manual_seed(seed)
 
 
-def test_plastic_simulator_is_the_team_then_the_rules():
-    positions = sample_start_positions(64, 5, _gen(0))
-    actions = torch.randint(4, (64,), generator=_gen(1))
-    nxt, reward, terminated = plastic_simulator(greedy, 5).step(positions, actions, _gen(2))
-    g = _gen(2)
-    joint = torch.cat((actions.view(-1, 1), greedy(positions, 5, g)[:, 1:]), dim=-1)
-    expected, capture = transition(positions, joint, 5, g)
-    assert torch.equal(nxt, expected) and torch.equal(terminated, capture)
-    assert torch.equal(reward, capture.float() - 1.0)
+def exact_outcomes(state, predator_actions, n):
+    """The next-state distribution by ``reference``: the prey's five moves (0.2 each)
+    times the 120 turn orders (equally likely), each applied one move at a time."""
+    outcomes = Counter()
+    for prey_move in range(5):
+        for order in itertools.permutations(range(5)):
+            outcomes[tuple(ref.apply_moves(state, [prey_move, *predator_actions], order, n))] += 1 / 600
+    return outcomes
+
+
+def agrees_with_reference(simulator, state, action, teammate_actions, n, batch=20_000):
+    """Step ``batch`` copies of ``state``: every reward is the capture flag minus one,
+    the flag is ``reference.is_capture`` of the next state, and the next states are
+    distributed as ``exact_outcomes`` says (total variation under 0.02; at this batch
+    its sampling spread is a few thousandths). Returns the capture share."""
+    positions = torch.tensor([state]).expand(batch, 5, 2)
+    actions = torch.full((batch,), action)
+    nxt, reward, terminated = simulator.step(positions, actions, _gen(7))
+    exact = exact_outcomes(state, [action, *teammate_actions], n)
+    seen = Counter(tuple(map(tuple, row)) for row in nxt.tolist())
+    assert set(seen) <= set(exact), set(seen) - set(exact)
+    assert sum(abs(seen[k] / batch - exact[k]) for k in exact) / 2 < 0.02
+    flags = {k: ref.is_capture(list(k), n) for k in seen}
+    assert terminated.tolist() == [flags[tuple(map(tuple, row))] for row in nxt.tolist()]
+    assert torch.equal(reward, torch.where(terminated, 0.0, -1.0))
+    return terminated.float().mean().item()
+
+
+# Capture in one on 5x5: predators 1..3 hold three sides of the prey at (2, 2), predator
+# 0 steps up from (2, 0) into the fourth, (2, 1). It fails only when the prey steps down
+# into (2, 1) before predator 0 moves: 0.2 x 1/2, so a capture with probability 0.9.
+CAPTURE_IN_ONE = [(2, 2), (2, 0), (3, 2), (1, 2), (2, 3)]
+
+
+def test_plastic_simulator_captures_in_one_as_the_rules_say():
+    sim = plastic_simulator(greedy, 5)
+    positions = torch.tensor([CAPTURE_IN_ONE])
+    # next to the prey a greedy predator steps into it: left, right, down
+    assert sim.teammates(positions, _gen(0)).tolist() == [[2, 3, 1]]
+    assert [ref.greedy_action(CAPTURE_IN_ONE, i, 5, None) for i in (1, 2, 3)] == [2, 3, 1]
+    share = agrees_with_reference(sim, CAPTURE_IN_ONE, 0, [2, 3, 1], 5)
+    assert abs(share - 0.9) < 0.015
+
+
+def test_plastic_simulator_plain_step_costs_one():
+    # 7x7, every predator 6 steps from the prey: nobody can block anybody, no capture.
+    state = [(3, 3), (0, 0), (6, 0), (0, 6), (6, 6)]
+    sim = plastic_simulator(greedy, 7)
+    # Predator 1 at (6, 0): the prey cells nearest are (4, 3) and (3, 2), 5 away; the
+    # first in scan order (right, left, up, down of the prey) is (4, 3); dx = 2 <= dy = 3,
+    # so y first, the short way round: up. Predator 2 at (0, 6) heads for (2, 3) and
+    # predator 3 at (6, 6) for (4, 3), both 5 away, both y first the short way: down.
+    assert sim.teammates(torch.tensor([state]), _gen(0)).tolist() == [[0, 1, 1]]
+    batch = 5000
+    nxt, reward, terminated = sim.step(torch.tensor([state]).expand(batch, 5, 2), torch.full((batch,), 3), _gen(1))
+    assert reward.eq(-1.0).all() and not terminated.any()
+    assert nxt[:, 1:].tolist() == [[[1, 0], [6, 1], [0, 5], [6, 5]]] * batch  # right, up, down, down
+    prey = Counter(map(tuple, nxt[:, 0].tolist()))
+    assert set(prey) == {(3, 4), (3, 2), (2, 3), (4, 3), (3, 3)}  # up, down, left, right, stay
+    assert all(abs(count / batch - 0.2) < 0.03 for count in prey.values()), prey
+
+
+@pytest.mark.parametrize("team", ["greedy", "aware"])
+def test_plastic_simulator_teammates_play_the_teams_rule(team, generator):
+    size = 6
+    sim = plastic_simulator(make_team(team), size)
+    positions = sample_start_positions(400, size, generator)
+    got = sim.teammates(positions, generator)
+    assert got.shape == (400, 3)
+    checked = 0
+    for world, actions in zip(positions.tolist(), got.tolist()):
+        world = [tuple(cell) for cell in world]
+        if team == "greedy":
+            expected = [ref.greedy_action(world, i, size, None) for i in (1, 2, 3)]
+        else:  # the batched default's path rule is the reference's "stand_in"
+            dest = ref.aware_destinations(world, size)
+            expected = [ref.aware_action(world, i, size, None, dest, path="stand_in") for i in (1, 2, 3)]
+        for action, want in zip(actions, expected):
+            if want is not None:  # None: the rule's random fallback
+                assert action == want, (team, world, actions, expected)
+                checked += 1
+    assert checked > 0.8 * 3 * 400
 
 
 class _StubTeammates:
@@ -50,11 +127,10 @@ def test_learned_adapters_compose_the_model_contracts():
     assert torch.equal(nxt, positions) and terminated.tolist() == [False, False, False, True]
     assert reward.tolist() == [-1.0, -1.0, -1.0, 0.0]
     sim = plastic_nn_simulator(_StubTeammates(), 5)
-    nxt, _, terminated = sim.step(positions, actions, _gen(1))
-    g = _gen(1)
-    expected, capture = transition(positions, torch.cat((actions.view(-1, 1), torch.full((4, 3), 2)), -1), 5, g)
-    assert torch.equal(nxt, expected) and torch.equal(terminated, capture)
     assert isinstance(sim, PursuitSimulator)
+    # The true rules with the stub's teammates: all three step left, so predators 2
+    # and 3 leave the prey's left and upper sides for free cells: never a capture.
+    assert agrees_with_reference(sim, CAPTURE_IN_ONE, 0, [2, 2, 2], 5) == 0.0
 
 
 def test_policy_in_an_env_rollout():

@@ -1,5 +1,9 @@
+import math
+
 import pytest
 import torch
+
+import reference as ref
 
 from adhoc_torchrl.learning.buffer import rollout_transitions
 from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
@@ -34,6 +38,11 @@ def train(learner, data, epochs, world=True, teammate=False):
             learner.optimizer.zero_grad()
             sum(losses.values()).backward()
             learner.optimizer.step()
+
+
+def reference_captures(positions, size):
+    """[n] bool: the capture test of ``reference.is_capture`` on each state."""
+    return torch.tensor([ref.is_capture([tuple(cell) for cell in state], size) for state in positions.tolist()])
 
 
 def free_predators(data, size):
@@ -117,6 +126,14 @@ def greedy_10x10():
     return train, held
 
 
+def best_constant_capture_loss(truth: torch.Tensor, pos_weight: float) -> float:
+    """The weighted BCE of the best input-blind capture head: one probability q for
+    every state, q = w n1 / (w n1 + n0) for n1 captures and n0 others."""
+    n1, n0 = truth.sum().item(), (~truth).sum().item()
+    q = pos_weight * n1 / (pos_weight * n1 + n0)
+    return -(pos_weight * n1 * math.log(q) + n0 * math.log(1 - q)) / (n1 + n0)
+
+
 @pytest.mark.parametrize("kind, factor", [("mse", 4.0), ("categorical", 2.0)])
 def test_world_model_fits_a_small_data_set(greedy_10x10, kind, factor):
     data = greedy_10x10[0][:256]
@@ -124,8 +141,17 @@ def test_world_model_fits_a_small_data_set(greedy_10x10, kind, factor):
     before = learner.world_loss(data)
     train(learner, data, epochs=60)
     after = learner.world_loss(data)
-    for key in before.keys():
+    for key in before.keys() - {"loss_capture"}:
         assert after[key] < before[key] / factor, (key, before[key].item(), after[key].item())
+    # The capture part against what a constant head can do: the set holds one capture
+    # in 256, so "never a capture" is right 255 times and the best constant head's
+    # loss is 0.37 (about half the untrained 0.7-1.0). Measured after fitting, seeds
+    # 0-3: 0.009-0.015 (mse), 0.005-0.007 (categorical), and every verdict right.
+    truth = reference_captures(data["next", "positions"], 10)
+    assert truth.any() and torch.equal(truth, data["next", "terminated"].reshape(-1))
+    constant = best_constant_capture_loss(truth, learner.config.capture_weight)
+    assert after["loss_capture"] < constant / 10, (after["loss_capture"].item(), constant)
+    assert torch.equal(learner.world_model.capture_head.captured(data["next", "positions"]), truth)
 
 
 def test_teammate_model_fits_a_small_data_set(greedy_10x10):
