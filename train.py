@@ -14,10 +14,20 @@ from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from adhoc_torchrl.agents.registry import AGENTS
-from adhoc_torchrl.experiment.config import ConfigError, check_group_overrides, quote_group_values, validate
+from adhoc_torchrl.experiment.checkpoint import CheckpointError
+from adhoc_torchrl.experiment.config import ConfigError, check_command_line, check_group_overrides, quote_group_values, validate
+from adhoc_torchrl.experiment.protocol import Terminated, resumable, run
 from adhoc_torchrl.envs.teams import TEAMS
 
 CONF_DIR = Path(__file__).resolve().parent / "conf"
+
+
+def run_dir_given(argv: list[str]) -> Path | None:
+    """The ``hydra.run.dir=`` of a single run's command line, if any."""
+    if any(arg in ("-m", "--multirun") for arg in argv):
+        return None
+    given = [arg.split("=", 1)[1] for arg in argv if arg.startswith("hydra.run.dir=")]
+    return Path(given[-1]) if given else None
 
 
 @hydra.main(config_path="conf", config_name="config", version_base=None)
@@ -26,18 +36,20 @@ def main(cfg: DictConfig) -> None:
         validate(cfg, AGENTS, TEAMS)
     except ConfigError as error:
         sys.exit(f"error: {error}")
-    from adhoc_torchrl.experiment.checkpoint import CheckpointError
-    from adhoc_torchrl.experiment.protocol import run  # after validation: nothing is built for a bad config
-
     hydra_cfg = HydraConfig.get()
     run_dir = Path(hydra_cfg.runtime.output_dir)
     quiet = hydra_cfg.mode == RunMode.MULTIRUN or not sys.stderr.isatty()
     try:
+        if resumable(cfg, run_dir):
+            print(f"the run in {run_dir} is complete: nothing to do")
+            return
         results = run(cfg, run_dir, progress=not quiet)
     except CheckpointError as error:
         sys.exit(f"error: {error}")
-    except KeyboardInterrupt:
-        sys.exit(f"interrupted: the last complete checkpoint is in {run_dir}; resume with hydra.run.dir={run_dir}")
+    except KeyboardInterrupt as interrupt:
+        print(f"interrupted: the last complete checkpoint is in {run_dir}; resume with hydra.run.dir={run_dir}",
+              file=sys.stderr)
+        sys.exit(143 if isinstance(interrupt, Terminated) else 130)
     evaluations = results["evaluations"] if results["learns"] else results["evaluations"][:1]
     for evaluation in evaluations:
         when = f"after {evaluation['after_episodes']} training episodes" if results["learns"] else "(learns nothing)"
@@ -50,10 +62,25 @@ def main(cfg: DictConfig) -> None:
     print(f"results: {run_dir / 'results.json'}")
 
 
+def preflight(argv: list[str]) -> str | None:
+    """Everything refused before Hydra writes a run directory: bad groups and values
+    (each job of a sweep), and a run directory holding another config's checkpoint.
+    Returns the line to print and stop with, if any."""
+    check_group_overrides(argv, CONF_DIR)
+    jobs = check_command_line(argv, AGENTS, TEAMS)
+    run_dir = run_dir_given(argv)
+    if run_dir is not None and len(jobs) == 1 and resumable(jobs[0], run_dir):
+        return f"the run in {run_dir} is complete: nothing to do"
+    return None
+
+
 if __name__ == "__main__":
     try:
-        check_group_overrides(sys.argv[1:], CONF_DIR)
-    except ConfigError as error:
+        done = preflight(sys.argv[1:])
+    except (ConfigError, CheckpointError) as error:
         sys.exit(f"error: {error}")
+    if done:
+        print(done)
+        sys.exit(0)
     sys.argv[1:] = quote_group_values(sys.argv[1:])
     main()

@@ -23,6 +23,9 @@ STREAMS: dict[str, int | None] = {
 }
 
 
+MAX_SEED = (2**64 - 1 - max(k for k in STREAMS.values() if k is not None)) // SPLIT  # every stream fits torch's 64 bits
+
+
 def stream_seed(seed: int, purpose: str) -> int:
     """The seed of stream ``purpose`` (a key of ``STREAMS``) in the run seeded ``seed``."""
     if purpose not in STREAMS:

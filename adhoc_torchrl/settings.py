@@ -38,29 +38,29 @@ class Check:
             return f"must be a non-empty list of integers >= {_show(self.low)}" if bad else None
         if self.kind == "integer":
             inside = _is_int(value) and self._inside(value)
-            return None if inside else "must be an integer" + (f" {self._bound()}" if self._bound() else "")
+            return None if inside else f"must be an integer{self._range(lie='')}"
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return "must be a number"
-        return None if self._inside(value) else f"must {self._bound(verb=True)}"
+        return None if self._inside(value) else f"must{self._range(lie=' lie', be=' be')}"
 
     def _inside(self, value: float) -> bool:
         above = self.low is None or value > self.low or (value == self.low and not self.low_open)
         below = self.high is None or value < self.high or (value == self.high and not self.high_open)
         return above and below
 
-    def _bound(self, verb: bool = False) -> str:
-        """The allowed range in words: ">= 1", "lie in [0, 1)", "lie strictly between 0 and 1"."""
+    def _range(self, lie: str, be: str = "") -> str:
+        """The allowed range in words, after "must be an integer" or "must": " >= 1",
+        " lie in [0, 1)", " lie strictly between 0 and 1"."""
         low, high = _show(self.low), _show(self.high)
         if self.low is not None and self.high is not None:
             if self.low_open and self.high_open:
-                return f"lie strictly between {low} and {high}"
-            return f"lie in {'(' if self.low_open else '['}{low}, {high}{')' if self.high_open else ']'}"
-        words = "be " if verb else ""
+                return f"{lie} strictly between {low} and {high}"
+            return f"{lie} in {'(' if self.low_open else '['}{low}, {high}{')' if self.high_open else ']'}"
         if self.low is not None:
-            return f"{words}{'>' if self.low_open else '>='} {low}"
+            return f"{be} {'>' if self.low_open else '>='} {low}"
         if self.high is not None:
-            return f"{words}{'<' if self.high_open else '<='} {high}"
-        return "be a number" if verb else ""
+            return f"{be} {'<' if self.high_open else '<='} {high}"
+        return ""
 
 
 def _is_int(value: Any) -> bool:
@@ -77,8 +77,8 @@ def _setting(default: Any, check: Check) -> Any:
     return field(default=default, metadata={"check": check})
 
 
-def integer(default: int, minimum: int | None = None) -> Any:
-    return _setting(default, Check("integer", low=minimum))
+def integer(default: int, minimum: int | None = None, maximum: int | None = None) -> Any:
+    return _setting(default, Check("integer", low=minimum, high=maximum))
 
 
 def number(default: float, low: float | None = None, high: float | None = None, *, low_open: bool = False,

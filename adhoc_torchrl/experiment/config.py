@@ -23,6 +23,7 @@ from adhoc_torchrl.envs.rules import MIN_SIZE
 from adhoc_torchrl.envs.teams import TEAM_OPTIONS, make_team
 from adhoc_torchrl.learning.learner import LearnerConfig
 from adhoc_torchrl.planning.policy import PlannerConfig
+from adhoc_torchrl.seeding import MAX_SEED
 from adhoc_torchrl.settings import Settings, flag, integer, integers, number, text
 
 GROUPS = ("agent", "team", "world")
@@ -99,7 +100,7 @@ class TrainConfig(Settings):
 @dataclass(frozen=True)
 class EvalConfig(Settings):
     episodes: int = integer(100, minimum=1)  # evaluation episodes, all played as one batch
-    seed: int = integer(20240501, minimum=0)  # fixes the evaluation start states for every agent, team and seed
+    seed: int = integer(20240501, minimum=0, maximum=2**63 - 1)  # fixes the evaluation start states for every agent, team and seed
     confidence: float = number(0.9, 0, 1, low_open=True, high_open=True)  # t-interval level
 
 
@@ -112,7 +113,7 @@ class LoggerConfig(Settings):
 class RunConfig(Settings):
     """The top-level settings; the sections are ``SECTIONS``."""
 
-    seed: int = integer(0, minimum=0)  # training streams (env, agent, models); evaluation starts do not depend on it
+    seed: int = integer(0, minimum=0, maximum=MAX_SEED)  # training streams (env, agent, models); evaluation starts do not depend on it
     device: str = text("cpu")  # cpu or cuda[:index]
     threads: int = integer(1, minimum=1)  # torch CPU threads per run; sweeps run jobs side by side
 
@@ -120,6 +121,14 @@ class RunConfig(Settings):
         super().__post_init__()
         if not re.fullmatch(r"cpu|cuda(:\d+)?", self.device):
             raise ValueError(f"device={self.device} is invalid: choose cpu or cuda[:index]")
+        if self.device.startswith("cuda"):
+            import torch
+
+            index = int(self.device.partition(":")[2] or 0)
+            if index >= torch.cuda.device_count():
+                visible = torch.cuda.device_count()
+                raise ValueError(f"device={self.device} is not available: this torch {torch.__version__} sees {visible} CUDA "
+                                 f"device{'s' if visible != 1 else ''}; use device=cpu, or see the README's GPU set-up")
 
 
 SECTIONS: dict[str, type[Settings]] = {
@@ -175,6 +184,70 @@ def validate(cfg: DictConfig, known_agents, known_teams) -> None:
             DQNConfig.from_section(OmegaConf.to_container(cfg.agent, resolve=True), "agent")
     except ValueError as error:
         raise ConfigError(str(error)) from None
+
+
+MULTIRUN_FLAGS = ("-m", "--multirun")
+
+
+def _job_overrides(argv: list[str]) -> list[list[str]] | None:
+    """Each override of the command line as the list of its values (one unless it
+    sweeps), hydra's own left out; None where a flag other than -m asks Hydra for
+    something else (``--cfg``, ``--help``, ...)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    if any(arg.startswith("-") and arg not in MULTIRUN_FLAGS for arg in argv):
+        return None
+    choices = []
+    for override in OverridesParser.create().parse_overrides(quote_group_values([a for a in argv if a not in MULTIRUN_FLAGS])):
+        if override.key_or_group.startswith("hydra"):
+            continue
+        key = override.get_key_element()
+        values = list(override.sweep_string_iterator()) if override.is_sweep_override() else None
+        choices.append([f"{key}={value}" for value in values] if values else [override.input_line])
+    return choices
+
+
+def _unknown_key(error: Exception, job: tuple[str, ...]) -> str:
+    """Hydra's multi-line refusal of a key as one line naming the closest valid key."""
+    import difflib
+
+    found = re.search(r"Could not override '([^']+)'", str(error))
+    if found is None:
+        return str(error).strip().splitlines()[0]
+    key = found.group(1)
+    rest = [arg for arg in job if arg.lstrip("+~").split("=")[0] != key]
+    known = list(_flat_keys(OmegaConf.to_container(compose_config(*rest))))
+    close = difflib.get_close_matches(key, known, n=1, cutoff=0.5)
+    hint = f": did you mean {close[0]}?" if close else ""
+    return f"{key} is not a setting{hint} (python train.py --cfg job lists them)"
+
+
+def _flat_keys(node: dict, prefix: str = ""):
+    for key, value in node.items():
+        if isinstance(value, dict):
+            yield from _flat_keys(value, f"{prefix}{key}.")
+        else:
+            yield f"{prefix}{key}"
+
+
+def check_command_line(argv: list[str], known_agents, known_teams) -> list[DictConfig]:
+    """Compose and ``validate`` every config the command line asks for (each job of a
+    sweep) before Hydra writes anything; returns them (empty where Hydra is asked for
+    something other than runs)."""
+    from itertools import product
+
+    choices = _job_overrides(argv)
+    if choices is None:
+        return []
+    configs = []
+    for job in product(*choices):
+        try:
+            cfg = compose_config(*job)
+        except Exception as error:  # Hydra and OmegaConf raise several types for a bad override
+            raise ConfigError(_unknown_key(error, job)) from None
+        validate(cfg, known_agents, known_teams)
+        configs.append(cfg)
+    return configs
 
 
 register()

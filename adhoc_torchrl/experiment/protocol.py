@@ -45,12 +45,36 @@ def make_env(cfg: DictConfig, batch_size: int) -> AdHocEnv:
     )
 
 
+def schedule(cfg: DictConfig) -> list[int]:
+    """The training episodes after which the run is evaluated, in order."""
+    return sorted(set(int(c) for c in cfg.train.evaluate_after))
+
+
+def evaluated(evaluations: list[dict]) -> list[int]:
+    return [e["after_episodes"] for e in evaluations]
+
+
+def resumable(cfg: DictConfig, run_dir: Path) -> bool:
+    """Whether ``run_dir`` holds a complete run of ``cfg`` (True), nothing or a run of
+    ``cfg`` to resume (False); a checkpoint of another config raises ``CheckpointError``.
+    Cheap: it builds nothing, so a refused resume can be told before anything is written."""
+    checkpoint = run_dir / CHECKPOINT
+    if not checkpoint.exists():
+        return False
+    state = load_run_checkpoint(checkpoint, OmegaConf.to_container(cfg, resolve=True))
+    return evaluated(state["evaluations"]) == schedule(cfg)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (a cluster's pre-emption): stops the run like Ctrl-C, told apart by its exit code."""
+
+
 @contextmanager
 def sigterm_as_interrupt() -> Iterator[None]:
-    """Let SIGTERM (a cluster's pre-emption) stop the run like Ctrl-C does."""
+    """Let SIGTERM stop the run like Ctrl-C does."""
 
     def interrupt(signum, frame):
-        raise KeyboardInterrupt
+        raise Terminated
 
     try:
         previous = signal.signal(signal.SIGTERM, interrupt)
@@ -77,7 +101,7 @@ class Experiment:
         self.agent: AdHocAgent = make_agent(cfg, self.env)
         self.eval_env = make_env(cfg, cfg.eval.episodes)
         self.starts = evaluation_start_states(cfg.eval.episodes, cfg.world.size, cfg.eval.seed)
-        self.schedule = sorted(set(int(c) for c in cfg.train.evaluate_after))
+        self.schedule = schedule(cfg)
         self.episodes = self.schedule[-1] if self.agent.learns else 0
         self.episode = 0
         self.evaluations: list[dict] = []
@@ -138,13 +162,23 @@ class Experiment:
             "evaluations": self.evaluations,
         }
 
+    def complete(self) -> bool:
+        """Whether every checkpoint of the schedule has been evaluated."""
+        return evaluated(self.evaluations) == self.schedule
+
     def run(self) -> dict:
+        """Train and evaluate to the end of the schedule, resuming from the run
+        directory's checkpoint; a complete run is left as it is."""
         self.run_dir.mkdir(parents=True, exist_ok=True)
         checkpoint = self.run_dir / CHECKPOINT
-        if checkpoint.exists():
+        resumed = checkpoint.exists()
+        if resumed:
             self.resume(checkpoint)
+            if self.complete():
+                return self.results()
         if self.cfg.logger.tensorboard:
-            self.logger = TensorboardLogger(exp_name="tensorboard", log_dir=str(self.run_dir))
+            # a resumed run hides whatever the interrupted one logged after its checkpoint
+            self.logger = ResumableTensorboardLogger(self.run_dir, purge_step=self.episode + 1 if resumed else 0)
         with sigterm_as_interrupt():
             if not self.agent.learns and not self.evaluations:
                 # Nothing to learn: one evaluation stands for every checkpoint.
@@ -171,6 +205,21 @@ class Experiment:
             self.logger.experiment.add_hparams(flat_config(self.config), final, run_name=".")
             self.logger.experiment.flush()
         return results
+
+
+class ResumableTensorboardLogger(TensorboardLogger):
+    """TorchRL's TensorBoard logger whose writer starts with ``purge_step``: TensorBoard
+    then drops the events an interrupted run wrote at or after that step, so a resumed
+    run has exactly one point per tag and step."""
+
+    def __init__(self, run_dir: Path, purge_step: int):
+        self.purge_step = purge_step
+        super().__init__(exp_name="tensorboard", log_dir=str(run_dir))
+
+    def _create_experiment(self):
+        from torch.utils.tensorboard import SummaryWriter
+
+        return SummaryWriter(log_dir=str(Path(self.log_dir) / self.exp_name), purge_step=self.purge_step)
 
 
 def run(cfg: DictConfig, run_dir: Path, progress: bool | None = None) -> dict:
