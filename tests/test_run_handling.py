@@ -1,0 +1,113 @@
+"""Run handling as a user meets it: one-line refusals that write nothing, resumes that
+keep the record, interrupts with the shell's exit codes, one TensorBoard point per step."""
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from adhoc_torchrl.experiment.protocol import Experiment, run
+from conftest import compose_config
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def train(*args, cwd):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, str(ROOT / "train.py"), *args], cwd=cwd, env=env, capture_output=True,
+                          text=True, timeout=300)
+
+
+@pytest.mark.parametrize(
+    "arg, message",
+    [
+        ("device=cuda" if not torch.cuda.is_available() else "device=cuda:99", "is not available: this torch"),
+        ("device=cudax", "device=cudax is invalid: choose cpu or cuda[:index]"),
+        ("train.epsilon=abc", "train.epsilon='abc' is invalid: must be a number"),
+        ("eval.confidence=abc", "eval.confidence='abc' is invalid: must be a number"),
+        ("train.evaluate_after=5", "train.evaluate_after=5 is invalid: must be a non-empty list of integers >= 1"),
+        ("learner.world_model=foo", "learner.world_model='foo' is invalid: choose one of mse, categorical"),
+        ("seed=99999999999999999999", "seed=99999999999999999999 is invalid: must be an integer in [0, "),
+        ("planner.c=abc", "planner.c='abc' is invalid: must be a number"),
+        ("world.prey_can_stay=maybe", "world.prey_can_stay='maybe' is invalid: must be true or false"),
+        ("logger.tensorboard=maybe", "logger.tensorboard='maybe' is invalid: must be true or false"),
+        ("planer.playouts=5", "planer.playouts is not a setting: did you mean planner.playouts?"),
+        ("team.pathh=shortest", "team.pathh is not a setting: did you mean team.path?"),
+    ],
+)
+def test_bad_values_are_one_line_and_write_nothing(arg, message, tmp_path):
+    result = train("agent=mcts", "team=aware", arg, cwd=tmp_path)
+    assert result.returncode == 1
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in result.stderr, result.stderr
+    assert not (tmp_path / "outputs").exists()  # no run directory for a refused config
+
+
+def test_a_bad_job_of_a_sweep_stops_the_sweep_before_it_starts(tmp_path):
+    result = train("-m", "agent=handcoded", "eval.episodes=5,0", "hydra.sweep.dir=sweep", cwd=tmp_path)
+    assert result.returncode == 1 and "eval.episodes=0 is invalid" in result.stderr
+    assert not (tmp_path / "sweep").exists() and not (tmp_path / "outputs").exists()
+
+
+def test_a_refused_resume_keeps_the_record_and_a_complete_run_is_left_alone(tmp_path):
+    first = train("agent=random", "eval.episodes=5", "hydra.run.dir=run", cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    record = {p: p.read_bytes() for p in (tmp_path / "run").rglob("*") if p.is_file()}
+    stamps = {p: p.stat().st_mtime_ns for p in record}
+
+    refused = train("agent=random", "eval.episodes=6", "hydra.run.dir=run", cwd=tmp_path)
+    assert refused.returncode == 1
+    assert "belongs to another config: eval.episodes=5 there, 6 here" in refused.stderr
+    again = train("agent=random", "eval.episodes=5", "hydra.run.dir=run", cwd=tmp_path)
+    assert again.returncode == 0 and "is complete: nothing to do" in again.stdout
+    after = {p: p.read_bytes() for p in (tmp_path / "run").rglob("*") if p.is_file()}
+    assert after == record and all(p.stat().st_mtime_ns == stamps[p] for p in after)
+
+
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_an_interrupt_exits_with_the_shells_code_and_says_how_to_resume(signum, code, tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    args = ["agent=mcts", "world=5", "planner.playouts=64", "eval.episodes=20", "hydra.run.dir=run",
+            "logger.tensorboard=false"]
+    process = subprocess.Popen([sys.executable, str(ROOT / "train.py"), *args], cwd=tmp_path, env=env,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    checkpoint = tmp_path / "run" / "checkpoint.pt"
+    deadline = time.monotonic() + 120
+    while not checkpoint.exists() and time.monotonic() < deadline:  # training has begun
+        time.sleep(0.2)
+    process.send_signal(signum)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == code, stderr
+    assert f"resume with hydra.run.dir={tmp_path / 'run'}" in stderr
+
+
+def scalar_points(run_dir: Path) -> dict[str, list[int]]:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    accumulator = EventAccumulator(str(run_dir / "tensorboard"))
+    accumulator.Reload()
+    return {tag: [e.step for e in accumulator.Scalars(tag)] for tag in accumulator.Tags()["scalars"]}
+
+
+def test_a_resumed_run_has_one_tensorboard_point_per_tag_and_step(tmp_path, monkeypatch):
+    overrides = ("agent=mcts", "world='5'", "eval.episodes=4", "planner.playouts=8", "world.max_steps=30",
+                 "train.evaluate_after=[2,3]")
+    original = Experiment.evaluate
+
+    def interrupted(self, after):
+        if after == 3:  # Ctrl-C during the last evaluation: episode 3 is logged, not checkpointed
+            raise KeyboardInterrupt
+        return original(self, after)
+
+    monkeypatch.setattr(Experiment, "evaluate", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run(compose_config(*overrides), tmp_path, progress=False)
+    monkeypatch.setattr(Experiment, "evaluate", original)
+    run(compose_config(*overrides), tmp_path, progress=False)
+    points = scalar_points(tmp_path)
+    assert points["train/steps"] == [1, 2, 3] and points["eval/mean"] == [2, 3]
+    assert all(len(steps) == len(set(steps)) for steps in points.values()), points
