@@ -5,6 +5,7 @@
 """
 from __future__ import annotations
 
+import logging
 import sys
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from adhoc_torchrl.experiment.protocol import Terminated, resumable, run
 from adhoc_torchrl.envs.teams import TEAMS
 
 CONF_DIR = Path(__file__).resolve().parent / "conf"
+log = logging.getLogger("train")
 
 
 def run_dir_given(argv: list[str]) -> Path | None:
@@ -30,8 +32,21 @@ def run_dir_given(argv: list[str]) -> Path | None:
     return Path(given[-1]) if given else None
 
 
+def describe(cfg: DictConfig, evaluation: dict, learns: bool) -> str:
+    """One evaluation as a line: the score, its interval, the capped count."""
+    after = evaluation["after_episodes"]
+    when = f"after {after} training episode{'' if after == 1 else 's'}" if learns else "(learns nothing)"
+    if evaluation["episodes"] < 2:
+        interval = "one episode: no interval"
+    else:
+        interval = f"{evaluation['confidence']:.0%} CI [{evaluation['low']:.2f}, {evaluation['high']:.2f}]"
+    return (f"{cfg.agent.name} with {cfg.team.name} on {cfg.world.size}x{cfg.world.size} {when}: "
+            f"{evaluation['mean']:.2f} steps to capture, {interval}, {evaluation['capped']}/{evaluation['episodes']} capped")
+
+
 @hydra.main(config_path="conf", config_name="config", version_base=None)
 def main(cfg: DictConfig) -> None:
+    logging.getLogger("torchrl").setLevel(logging.WARNING)  # its INFO lines would break the progress bar
     try:
         validate(cfg, AGENTS, TEAMS)
     except ConfigError as error:
@@ -41,25 +56,17 @@ def main(cfg: DictConfig) -> None:
     quiet = hydra_cfg.mode == RunMode.MULTIRUN or not sys.stderr.isatty()
     try:
         if resumable(cfg, run_dir):
-            print(f"the run in {run_dir} is complete: nothing to do")
+            log.info(f"the run in {run_dir} is complete: nothing to do")
             return
-        results = run(cfg, run_dir, progress=not quiet)
+        log.info(f"run directory: {run_dir}")
+        run(cfg, run_dir, progress=not quiet, announce=lambda evaluation, learns: log.info(describe(cfg, evaluation, learns)))
     except CheckpointError as error:
         sys.exit(f"error: {error}")
     except KeyboardInterrupt as interrupt:
         print(f"interrupted: the last complete checkpoint is in {run_dir}; resume with hydra.run.dir={run_dir}",
               file=sys.stderr)
         sys.exit(143 if isinstance(interrupt, Terminated) else 130)
-    evaluations = results["evaluations"] if results["learns"] else results["evaluations"][:1]
-    for evaluation in evaluations:
-        when = f"after {evaluation['after_episodes']} training episodes" if results["learns"] else "(learns nothing)"
-        print(
-            f"{cfg.agent.name} with {cfg.team.name} on {cfg.world.size}x{cfg.world.size} {when}: "
-            f"{evaluation['mean']:.2f} steps to capture, "
-            f"{evaluation['confidence']:.0%} CI [{evaluation['low']:.2f}, {evaluation['high']:.2f}], "
-            f"{evaluation['capped']}/{evaluation['episodes']} capped"
-        )
-    print(f"results: {run_dir / 'results.json'}")
+    log.info(f"results: {run_dir / 'results.json'}")
 
 
 def preflight(argv: list[str]) -> str | None:

@@ -17,3 +17,33 @@ hydra:
     subdir: ${hydra.job.num}_${agent.name}_${team.name}_${world.size}
   job:
     chdir: false
+  help:
+    app_name: train.py
+    template: |-
+      python train.py [agent=NAME] [team=NAME] [world=N] [setting=value ...]    one run
+      python train.py -m agent=A,B team=T,U world=5,10,20 [...]                a sweep (hydra/launcher=parallel: side by side)
+
+      Agents:  mcts (UCT over learned world and teammate models, the thesis's agent), plastic (UCT
+               over the true rules and team), plastic_nn (true rules, learned teammate model),
+               dqn (TorchRL's DQN), handcoded (the team's own rule: the all-hand-coded team), random
+      Teams:   greedy, aware; options team.cell_order, team.held_destination, team.path (aware)
+      Worlds:  5, 10, 20, or world.size=N for any N >= 3
+
+      Main settings (python train.py --cfg job prints them all with their defaults):
+        planner.playouts, planner.depth, planner.c, planner.rollout=random|team
+        learner.world_model=mse|categorical, learner.epochs, learner.data=buffer|episode
+        train.epsilon, train.evaluate_after=[1,50,200], eval.episodes, seed, device=cpu|cuda, threads
+        world.max_steps, world.prey_can_stay
+
+      Resume: the same command with hydra.run.dir=<run dir> (or the same hydra.sweep.dir=<dir>).
+      Report: python -m adhoc_torchrl.experiment.report <multirun dir> [--out DIR]
+  job_logging:            # the run's lines on the console as they are, and with a time in <run dir>/train.log
+    version: 1
+    formatters:
+      plain: {format: "%(message)s"}
+      timed: {format: "[%(asctime)s] %(message)s"}
+    handlers:
+      console: {class: logging.StreamHandler, formatter: plain, stream: ext://sys.stdout}
+      file: {class: logging.FileHandler, formatter: timed, filename: "${hydra.runtime.output_dir}/${hydra.job.name}.log"}
+    root: {level: INFO, handlers: [console, file]}
+    disable_existing_loggers: false

@@ -111,3 +111,32 @@ def test_a_resumed_run_has_one_tensorboard_point_per_tag_and_step(tmp_path, monk
     points = scalar_points(tmp_path)
     assert points["train/steps"] == [1, 2, 3] and points["eval/mean"] == [2, 3]
     assert all(len(steps) == len(set(steps)) for steps in points.values()), points
+
+
+def test_a_run_says_where_it_is_and_each_score_as_it_comes_and_logs_them(tmp_path):
+    result = train("agent=dqn", "eval.episodes=3", "train.evaluate_after=[1,2]", "hydra.run.dir=run", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.strip().splitlines()
+    assert lines[0] == f"run directory: {tmp_path / 'run'}"
+    assert "after 1 training episode:" in lines[1] and "after 2 training episodes:" in lines[2]
+    assert "[torchrl]" not in result.stdout and "\x1b" not in result.stdout  # TorchRL's INFO lines stay off
+    logged = (tmp_path / "run" / "train.log").read_text()
+    assert all(line in logged for line in lines)
+
+
+def test_help_lists_agents_teams_worlds_settings_and_the_report(tmp_path):
+    result = train("--help", cwd=tmp_path)
+    assert result.returncode == 0
+    for word in ("mcts", "plastic_nn", "dqn", "handcoded", "greedy", "aware", "world.size=N", "planner.playouts",
+                 "adhoc_torchrl.experiment.report"):
+        assert word in result.stdout, word
+
+
+def test_a_sweep_run_again_in_its_directory_resumes_its_jobs(tmp_path):
+    args = ("-m", "agent=handcoded,random", "eval.episodes=4", "hydra.sweep.dir=sweep")
+    first = train(*args, cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    scores = {p.parent.name: p.read_text() for p in (tmp_path / "sweep").glob("*/results.json")}
+    again = train(*args, cwd=tmp_path)
+    assert again.returncode == 0 and again.stdout.count("is complete: nothing to do") == 2
+    assert {p.parent.name: p.read_text() for p in (tmp_path / "sweep").glob("*/results.json")} == scores

@@ -15,7 +15,7 @@ import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 import torch
 from omegaconf import DictConfig, OmegaConf
@@ -166,9 +166,10 @@ class Experiment:
         """Whether every checkpoint of the schedule has been evaluated."""
         return evaluated(self.evaluations) == self.schedule
 
-    def run(self) -> dict:
+    def run(self, announce: Callable[[dict, bool], None] | None = None) -> dict:
         """Train and evaluate to the end of the schedule, resuming from the run
-        directory's checkpoint; a complete run is left as it is."""
+        directory's checkpoint; a complete run is left as it is. ``announce`` is
+        handed each new evaluation as soon as it is scored, and whether the agent learns."""
         self.run_dir.mkdir(parents=True, exist_ok=True)
         checkpoint = self.run_dir / CHECKPOINT
         resumed = checkpoint.exists()
@@ -185,6 +186,8 @@ class Experiment:
                 score = self.evaluate(0)
                 self.evaluations = [{**score, "after_episodes": c} for c in self.schedule]
                 save_atomic(checkpoint, self.state_dict())
+                if announce is not None:
+                    announce(score, False)
             bar = tqdm(total=self.episodes, initial=self.episode, disable=not self.progress, desc="training", unit="ep")
             while self.episode < self.episodes:
                 metrics = self.train_episode()
@@ -194,6 +197,8 @@ class Experiment:
                 if self.episode in self.schedule:
                     self.evaluations.append(self.evaluate(self.episode))
                     write_json_atomic(self.run_dir / "results.json", self.results())
+                    if announce is not None:
+                        announce(self.evaluations[-1], True)
                 save_atomic(checkpoint, self.state_dict())
                 bar.update(1)
                 bar.set_postfix(steps=int(metrics["train/steps"]))
@@ -222,5 +227,5 @@ class ResumableTensorboardLogger(TensorboardLogger):
         return SummaryWriter(log_dir=str(Path(self.log_dir) / self.exp_name), purge_step=self.purge_step)
 
 
-def run(cfg: DictConfig, run_dir: Path, progress: bool | None = None) -> dict:
-    return Experiment(cfg, run_dir, progress).run()
+def run(cfg: DictConfig, run_dir: Path, progress: bool | None = None, announce: Callable[[dict, bool], None] | None = None) -> dict:
+    return Experiment(cfg, run_dir, progress).run(announce)
