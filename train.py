@@ -12,7 +12,7 @@ from pathlib import Path
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from adhoc_torchrl.agents.registry import AGENTS
 from adhoc_torchrl.experiment.checkpoint import CheckpointError
@@ -69,6 +69,22 @@ def main(cfg: DictConfig) -> None:
     log.info(f"results: {run_dir / 'results.json'}")
 
 
+def resume_arguments(argv: list[str]) -> list[str]:
+    """``resume=<run dir>``: the run's own overrides (from its ``.hydra/overrides.yaml``),
+    then the ones given with it, in that directory."""
+    given = [arg for arg in argv if arg.startswith("resume=")]
+    if not given:
+        return argv
+    run_dir = Path(given[-1].split("=", 1)[1])
+    saved = run_dir / ".hydra" / "overrides.yaml"
+    if not saved.is_file():
+        raise ConfigError(f"resume={run_dir} is not a run directory: it has no .hydra/overrides.yaml")
+    extra = [arg for arg in argv if not arg.startswith("resume=")]
+    keys = {arg.split("=", 1)[0].lstrip("+~") for arg in extra}
+    kept = [arg for arg in OmegaConf.load(saved) if arg.split("=", 1)[0].lstrip("+~") not in keys | {"hydra.run.dir"}]
+    return [*kept, *extra, f"hydra.run.dir={run_dir}"]
+
+
 def preflight(argv: list[str]) -> str | None:
     """Everything refused before Hydra writes a run directory: bad groups and values
     (each job of a sweep), and a run directory holding another config's checkpoint.
@@ -83,6 +99,7 @@ def preflight(argv: list[str]) -> str | None:
 
 if __name__ == "__main__":
     try:
+        sys.argv[1:] = resume_arguments(sys.argv[1:])
         done = preflight(sys.argv[1:])
     except (ConfigError, CheckpointError) as error:
         sys.exit(f"error: {error}")

@@ -68,21 +68,52 @@ def test_a_refused_resume_keeps_the_record_and_a_complete_run_is_left_alone(tmp_
     assert after == record and all(p.stat().st_mtime_ns == stamps[p] for p in after)
 
 
-@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_an_interrupt_exits_with_the_shells_code_and_says_how_to_resume(signum, code, tmp_path):
+def interrupted_run(args, run_dir: Path, signum, cwd: Path) -> subprocess.CompletedProcess:
+    """Start a run, send ``signum`` once its first checkpoint is written, wait for it."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    args = ["agent=mcts", "world=5", "planner.playouts=64", "eval.episodes=20", "hydra.run.dir=run",
-            "logger.tensorboard=false"]
-    process = subprocess.Popen([sys.executable, str(ROOT / "train.py"), *args], cwd=tmp_path, env=env,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    checkpoint = tmp_path / "run" / "checkpoint.pt"
+    process = subprocess.Popen([sys.executable, str(ROOT / "train.py"), *args, f"hydra.run.dir={run_dir}"], cwd=cwd,
+                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    checkpoint = run_dir / "checkpoint.pt"
     deadline = time.monotonic() + 120
     while not checkpoint.exists() and time.monotonic() < deadline:  # training has begun
-        time.sleep(0.2)
+        time.sleep(0.05)
     process.send_signal(signum)
-    _, stderr = process.communicate(timeout=120)
-    assert process.returncode == code, stderr
-    assert f"resume with hydra.run.dir={tmp_path / 'run'}" in stderr
+    stdout, stderr = process.communicate(timeout=120)
+    return subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr)
+
+
+SLOW = ["agent=mcts", "world=5", "planner.playouts=64", "eval.episodes=20", "logger.tensorboard=false"]
+
+
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_an_interrupt_exits_with_the_shells_code_and_says_how_to_resume(signum, code, tmp_path):
+    result = interrupted_run(SLOW, tmp_path / "run", signum, tmp_path)
+    assert result.returncode == code, result.stderr
+    assert f"resume with hydra.run.dir={tmp_path / 'run'}" in result.stderr
+
+
+def test_resume_by_directory_after_sigterm_gives_the_uninterrupted_scores(tmp_path):
+    import json
+
+    args = ["agent=mcts", "world=5", "planner.playouts=16", "eval.episodes=6", "world.max_steps=40",
+            "train.evaluate_after=[2,4]"]
+    straight = train(*args, "hydra.run.dir=straight", cwd=tmp_path)
+    assert straight.returncode == 0, straight.stderr
+    assert interrupted_run(args, tmp_path / "cut", signal.SIGTERM, tmp_path).returncode == 143
+    resumed = train("resume=cut", cwd=tmp_path)
+    assert resumed.returncode == 0, resumed.stderr
+
+    def scores(name):
+        return [e["steps"] for e in json.loads((tmp_path / name / "results.json").read_text())["evaluations"]]
+
+    assert scores("cut") == scores("straight")
+    points = scalar_points(tmp_path / "cut")
+    assert all(len(steps) == len(set(steps)) for steps in points.values()), points
+    longer = train("resume=cut", "train.evaluate_after=[2,4,5]", cwd=tmp_path)  # more checkpoints: it goes on
+    assert longer.returncode == 0 and "after 5 training episodes" in longer.stdout, longer.stderr
+    assert scores("cut")[:2] == scores("straight")
+    changed = train("resume=cut", "planner.playouts=8", cwd=tmp_path)
+    assert changed.returncode == 1 and "planner.playouts=16 there, 8 here" in changed.stderr
 
 
 def scalar_points(run_dir: Path) -> dict[str, list[int]]:

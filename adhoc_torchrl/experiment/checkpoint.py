@@ -57,8 +57,28 @@ def flat_config(config: dict) -> dict[str, float | int | str | bool]:
     return flat
 
 
+FREE_ON_RESUME = ("threads", "logger.")  # settings that change no number the run has produced
+
+
+def _schedule(config: dict) -> list[int]:
+    return sorted(set(config["train"]["evaluate_after"]))
+
+
+def config_changes(saved: dict, config: dict) -> list[str]:
+    """The keys that keep a run of ``saved`` from going on as a run of ``config``: every
+    difference but the free ones and an ``evaluate_after`` that only adds checkpoints
+    after the saved ones (the run then goes on to them)."""
+    before, after = flat_config(saved), flat_config(config)
+    differ = sorted(k for k in before.keys() | after.keys() if before.get(k) != after.get(k) and not k.startswith(FREE_ON_RESUME))
+    old, new = _schedule(saved), _schedule(config)
+    if "train.evaluate_after" in differ and new[: len(old)] == old:
+        differ.remove("train.evaluate_after")
+    return differ
+
+
 def load_run_checkpoint(path: Path, config: dict) -> dict[str, Any]:
-    """The state saved at ``path`` by a run of ``config`` (a resolved config dict)."""
+    """The state saved at ``path`` by a run that ``config`` (a resolved config dict) may
+    go on with; ``CheckpointError`` names the first setting that forbids it."""
     try:
         state = torch.load(path, map_location="cpu", weights_only=False)
     except Exception as error:  # damaged files raise several types
@@ -66,9 +86,9 @@ def load_run_checkpoint(path: Path, config: dict) -> dict[str, Any]:
         raise CheckpointError(f"checkpoint {path} is corrupt or truncated: {reason}") from None
     if not isinstance(state, dict) or state.get("format") != RUN_FORMAT:
         raise CheckpointError(f"checkpoint {path} is not a run checkpoint of this project")
-    saved, here = flat_config(state["config"]), flat_config(config)
-    differ = sorted(k for k in saved.keys() | here.keys() if saved.get(k) != here.get(k))
+    differ = config_changes(state["config"], config)
     if differ:
         key = differ[0]
+        saved, here = flat_config(state["config"]), flat_config(config)
         raise CheckpointError(f"checkpoint {path} belongs to another config: {key}={saved.get(key)!r} there, {here.get(key)!r} here")
     return state

@@ -181,9 +181,9 @@ class Experiment:
             # a resumed run hides whatever the interrupted one logged after its checkpoint
             self.logger = ResumableTensorboardLogger(self.run_dir, purge_step=self.episode + 1 if resumed else 0)
         with sigterm_as_interrupt():
-            if not self.agent.learns and not self.evaluations:
-                # Nothing to learn: one evaluation stands for every checkpoint.
-                score = self.evaluate(0)
+            if not self.agent.learns:
+                # Nothing to learn: one evaluation stands for every checkpoint (a longer schedule reuses it).
+                score = self.evaluations[0] if self.evaluations else self.evaluate(0)
                 self.evaluations = [{**score, "after_episodes": c} for c in self.schedule]
                 save_atomic(checkpoint, self.state_dict())
                 if announce is not None:
