@@ -171,3 +171,20 @@ def test_a_sweep_run_again_in_its_directory_resumes_its_jobs(tmp_path):
     again = train(*args, cwd=tmp_path)
     assert again.returncode == 0 and again.stdout.count("is complete: nothing to do") == 2
     assert {p.parent.name: p.read_text() for p in (tmp_path / "sweep").glob("*/results.json")} == scores
+
+
+def test_the_readme_lists_every_tensorboard_tag_the_runs_write(tmp_path):
+    import re
+
+    written = set()
+    for i, agent in enumerate((["agent=mcts"], ["agent=mcts", "learner.world_model=categorical"],
+                               ["agent=dqn", "agent.learning_starts=8"])):
+        cfg = compose_config(*agent, "world='5'", "eval.episodes=3", "planner.playouts=8", "world.max_steps=20",
+                             "train.evaluate_after=[1,2]")
+        run(cfg, tmp_path / str(i), progress=False)
+        written |= set(scalar_points(tmp_path / str(i)))
+    readme = (ROOT / "README.md").read_text()
+    paragraph = readme[readme.index("- `tensorboard/`"):readme.index("HParams tab")]
+    listed = set(re.findall(r"`([a-z_]+/[a-z_/<>N]+)`", paragraph))
+    written = {re.sub(r"final/mean_after_\d+", "final/mean_after_<N>", tag) for tag in written}
+    assert written == listed, (written - listed, listed - written)
