@@ -16,6 +16,7 @@ hydra:
     dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}_${agent.name}_${team.name}_${world.size}
   job:
+    name: train           # the log is <run dir>/train.log, whichever entry point runs
     chdir: false
   help:
     app_name: train.py

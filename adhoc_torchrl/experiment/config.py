@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import re
 from dataclasses import MISSING, dataclass, fields
-from pathlib import Path
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
@@ -27,7 +26,7 @@ from adhoc_torchrl.seeding import MAX_SEED
 from adhoc_torchrl.settings import Settings, flag, integer, integers, number, text
 
 GROUPS = ("agent", "team", "world")
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+CONFIG_PACKAGE = "pkg://adhoc_torchrl.conf"  # conf/ at the repository's top, packaged as adhoc_torchrl.conf
 
 
 class ConfigError(ValueError):
@@ -36,14 +35,17 @@ class ConfigError(ValueError):
 
 def compose_config(*overrides: str) -> DictConfig:
     """The training script's config with ``overrides``, composed in-process (tests, benchmarks)."""
-    from hydra import compose, initialize_config_dir
+    from hydra import compose, initialize_config_module
 
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
+    with initialize_config_module(config_module="adhoc_torchrl.conf", version_base=None):
         return compose(config_name="config", overrides=quote_group_values(list(overrides)))
 
 
-def group_options(conf_dir: Path, group: str) -> list[str]:
-    names = [p.stem for p in (conf_dir / group).glob("*.yaml")]
+def group_options(group: str) -> list[str]:
+    """The config files of ``group`` (``agent``, ``team``, ``world``), sizes in numeric order."""
+    from importlib.resources import files
+
+    names = [p.name[: -len(".yaml")] for p in files("adhoc_torchrl.conf").joinpath(group).iterdir() if p.name.endswith(".yaml")]
     return sorted(names, key=lambda n: (not n.isdigit(), int(n) if n.isdigit() else 0, n))
 
 
@@ -55,14 +57,14 @@ def _group_choice(arg: str) -> tuple[str, list[str]] | None:
     return match.group(1), [value.strip("'") for value in match.group(2).split(",")]
 
 
-def check_group_overrides(argv: list[str], conf_dir: Path) -> None:
+def check_group_overrides(argv: list[str]) -> None:
     """Reject ``agent=``, ``team=`` or ``world=`` values (sweeps included) that name no config."""
     for arg in argv:
         choice = _group_choice(arg)
         if choice is None:
             continue
         group, values = choice
-        options = group_options(conf_dir, group)
+        options = group_options(group)
         for value in values:
             if value not in options:
                 hint = f" (or world.size=N for any N >= {MIN_SIZE})" if group == "world" else ""

@@ -203,7 +203,7 @@ def charts(summary: list[dict], out: Path) -> list[Path]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m adhoc_torchrl.experiment.report", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="adhoc-report", description=__doc__.splitlines()[0])
     parser.add_argument("multirun", type=Path, help="a multirun (or any) directory holding results.json files")
     parser.add_argument("--out", type=Path, default=None, help="where to write (default: the multirun directory)")
     args = parser.parse_args(argv)
@@ -226,5 +226,10 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":
+def cli() -> None:
+    """The ``adhoc-report`` command."""
     sys.exit(main())
+
+
+if __name__ == "__main__":
+    cli()

@@ -1,0 +1,112 @@
+"""The command line: ``adhoc-train`` (``python train.py``) runs an experiment or a sweep,
+``adhoc-report`` turns a sweep into the thesis's table.
+
+    adhoc-train agent=mcts team=aware world=20
+    adhoc-train -m agent=handcoded,random team=greedy,aware world=5,10,20
+    adhoc-report outputs/multirun/<date>/<time>
+"""
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
+from omegaconf import DictConfig, OmegaConf
+
+from adhoc_torchrl.agents.registry import AGENTS
+from adhoc_torchrl.experiment.checkpoint import CheckpointError
+from adhoc_torchrl.experiment.config import CONFIG_PACKAGE, ConfigError, check_command_line, check_group_overrides, quote_group_values, validate
+from adhoc_torchrl.experiment.protocol import Terminated, resumable, run
+from adhoc_torchrl.envs.teams import TEAMS
+
+log = logging.getLogger("train")
+
+
+def run_dir_given(argv: list[str]) -> Path | None:
+    """The ``hydra.run.dir=`` of a single run's command line, if any."""
+    if any(arg in ("-m", "--multirun") for arg in argv):
+        return None
+    given = [arg.split("=", 1)[1] for arg in argv if arg.startswith("hydra.run.dir=")]
+    return Path(given[-1]) if given else None
+
+
+def describe(cfg: DictConfig, evaluation: dict, learns: bool) -> str:
+    """One evaluation as a line: the score, its interval, the capped count."""
+    after = evaluation["after_episodes"]
+    when = f"after {after} training episode{'' if after == 1 else 's'}" if learns else "(learns nothing)"
+    if evaluation["episodes"] < 2:
+        interval = "one episode: no interval"
+    else:
+        interval = f"{evaluation['confidence']:.0%} CI [{evaluation['low']:.2f}, {evaluation['high']:.2f}]"
+    return (f"{cfg.agent.name} with {cfg.team.name} on {cfg.world.size}x{cfg.world.size} {when}: "
+            f"{evaluation['mean']:.2f} steps to capture, {interval}, {evaluation['capped']}/{evaluation['episodes']} capped")
+
+
+@hydra.main(config_path=CONFIG_PACKAGE, config_name="config", version_base=None)
+def main(cfg: DictConfig) -> None:
+    logging.getLogger("torchrl").setLevel(logging.WARNING)  # its INFO lines would break the progress bar
+    try:
+        validate(cfg, AGENTS, TEAMS)
+    except ConfigError as error:
+        sys.exit(f"error: {error}")
+    hydra_cfg = HydraConfig.get()
+    run_dir = Path(hydra_cfg.runtime.output_dir)
+    quiet = hydra_cfg.mode == RunMode.MULTIRUN or not sys.stderr.isatty()
+    try:
+        if resumable(cfg, run_dir):
+            log.info(f"the run in {run_dir} is complete: nothing to do")
+            return
+        log.info(f"run directory: {run_dir}")
+        run(cfg, run_dir, progress=not quiet, announce=lambda evaluation, learns: log.info(describe(cfg, evaluation, learns)))
+    except CheckpointError as error:
+        sys.exit(f"error: {error}")
+    except KeyboardInterrupt as interrupt:
+        print(f"interrupted: the last complete checkpoint is in {run_dir}; resume with hydra.run.dir={run_dir}",
+              file=sys.stderr)
+        sys.exit(143 if isinstance(interrupt, Terminated) else 130)
+    log.info(f"results: {run_dir / 'results.json'}")
+
+
+def resume_arguments(argv: list[str]) -> list[str]:
+    """``resume=<run dir>``: the run's own overrides (from its ``.hydra/overrides.yaml``),
+    then the ones given with it, in that directory."""
+    given = [arg for arg in argv if arg.startswith("resume=")]
+    if not given:
+        return argv
+    run_dir = Path(given[-1].split("=", 1)[1])
+    saved = run_dir / ".hydra" / "overrides.yaml"
+    if not saved.is_file():
+        raise ConfigError(f"resume={run_dir} is not a run directory: it has no .hydra/overrides.yaml")
+    extra = [arg for arg in argv if not arg.startswith("resume=")]
+    keys = {arg.split("=", 1)[0].lstrip("+~") for arg in extra}
+    kept = [arg for arg in OmegaConf.load(saved) if arg.split("=", 1)[0].lstrip("+~") not in keys | {"hydra.run.dir"}]
+    return [*kept, *extra, f"hydra.run.dir={run_dir}"]
+
+
+def preflight(argv: list[str]) -> str | None:
+    """Everything refused before Hydra writes a run directory: bad groups and values
+    (each job of a sweep), and a run directory holding another config's checkpoint.
+    Returns the line to print and stop with, if any."""
+    check_group_overrides(argv)
+    jobs = check_command_line(argv, AGENTS, TEAMS)
+    run_dir = run_dir_given(argv)
+    if run_dir is not None and len(jobs) == 1 and resumable(jobs[0], run_dir):
+        return f"the run in {run_dir} is complete: nothing to do"
+    return None
+
+
+def train() -> None:
+    """The ``adhoc-train`` command (and ``python train.py``): one run, or a sweep with -m."""
+    try:
+        sys.argv[1:] = resume_arguments(sys.argv[1:])
+        done = preflight(sys.argv[1:])
+    except (ConfigError, CheckpointError) as error:
+        sys.exit(f"error: {error}")
+    if done:
+        print(done)
+        sys.exit(0)
+    sys.argv[1:] = quote_group_values(sys.argv[1:])
+    main()
