@@ -3,7 +3,12 @@
     python train.py agent=handcoded team=greedy world=5
     python train.py -m agent=handcoded,random team=greedy,aware world=5,10,20
 """
-from adhoc_torchrl.cli import train
+import sys
 
 if __name__ == "__main__":
+    try:
+        from adhoc_torchrl.cli import train
+    except KeyboardInterrupt:  # Ctrl-C while the command line loads
+        print("interrupted before the run started: nothing was written", file=sys.stderr)
+        sys.exit(130)
     train()

@@ -1,21 +1,30 @@
 """Ad hoc teamwork in TorchRL: the pursuit world, hand-coded teams, learned
-world and teammate models, and batched UCT planning over them."""
-from adhoc_torchrl.envs.adhoc_env import AdHocEnv
-from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
-from adhoc_torchrl.planning.policy import MCTSPolicy
-from adhoc_torchrl.learning.models import CategoricalWorldModel, TeammateModel, WorldModel
-from adhoc_torchrl.envs.teams import TEAMS, make_team
-from adhoc_torchrl.envs.pursuit_env import PursuitEnv
+world and teammate models, and batched UCT planning over them.
 
-__all__ = [
-    "AdHocEnv",
-    "CategoricalWorldModel",
-    "LearnerConfig",
-    "MCTSPolicy",
-    "OnlineLearner",
-    "PursuitEnv",
-    "TEAMS",
-    "TeammateModel",
-    "WorldModel",
-    "make_team",
-]
+The names below are imported on first use, so that the command line checks a
+config without loading torch.
+"""
+from importlib import import_module
+
+_EXPORTS = {
+    "AdHocEnv": "adhoc_torchrl.envs.adhoc_env",
+    "CategoricalWorldModel": "adhoc_torchrl.learning.models",
+    "LearnerConfig": "adhoc_torchrl.learning.config",
+    "MCTSPolicy": "adhoc_torchrl.planning.policy",
+    "OnlineLearner": "adhoc_torchrl.learning.learner",
+    "PlannerConfig": "adhoc_torchrl.planning.types",
+    "PursuitEnv": "adhoc_torchrl.envs.pursuit_env",
+    "SearchConfig": "adhoc_torchrl.planning.types",
+    "TEAMS": "adhoc_torchrl.envs.teams",
+    "TeammateModel": "adhoc_torchrl.learning.models",
+    "WorldModel": "adhoc_torchrl.learning.models",
+    "make_team": "adhoc_torchrl.envs.teams",
+    "uct_search": "adhoc_torchrl.planning.search",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'adhoc_torchrl' has no attribute {name!r}")
+    return getattr(import_module(_EXPORTS[name]), name)

@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -16,11 +17,17 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from adhoc_torchrl.agents.registry import AGENTS
-from adhoc_torchrl.experiment.checkpoint import CheckpointError
-from adhoc_torchrl.experiment.config import CONFIG_PACKAGE, ConfigError, check_command_line, check_group_overrides, quote_group_values, validate
-from adhoc_torchrl.experiment.protocol import Terminated, resumable, run
-from adhoc_torchrl.envs.teams import TEAMS
+from adhoc_torchrl.envs.options import TEAM_OPTIONS
+from adhoc_torchrl.experiment.checkpoint import CheckpointError, resumable
+from adhoc_torchrl.experiment.signals import Terminated
+from adhoc_torchrl.experiment.config import (
+    CONFIG_PACKAGE, ConfigError, check_command_line, check_group_overrides, group_options, quote_group_values, validate,
+)
+
+# Nothing here loads torch: a bad config is refused in about a second; the run's own
+# modules are imported once the config has passed.
+AGENTS = group_options("agent")  # the registry's names (agents/registry.py; a test holds them equal)
+TEAMS = list(TEAM_OPTIONS)
 
 log = logging.getLogger("train")
 
@@ -47,7 +54,7 @@ def describe(cfg: DictConfig, evaluation: dict, learns: bool) -> str:
 
 @hydra.main(config_path=CONFIG_PACKAGE, config_name="config", version_base=None)
 def main(cfg: DictConfig) -> None:
-    logging.getLogger("torchrl").setLevel(logging.WARNING)  # its INFO lines would break the progress bar
+    os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")  # TorchRL's INFO lines (read when it loads) would break the bar
     try:
         validate(cfg, AGENTS, TEAMS)
     except ConfigError as error:
@@ -56,6 +63,8 @@ def main(cfg: DictConfig) -> None:
     run_dir = Path(hydra_cfg.runtime.output_dir)
     quiet = hydra_cfg.mode == RunMode.MULTIRUN or not sys.stderr.isatty()
     try:
+        from adhoc_torchrl.experiment.protocol import run
+
         if resumable(cfg, run_dir):
             log.info(f"the run in {run_dir} is complete: nothing to do")
             return
@@ -105,6 +114,9 @@ def train() -> None:
         done = preflight(sys.argv[1:])
     except (ConfigError, CheckpointError) as error:
         sys.exit(f"error: {error}")
+    except KeyboardInterrupt:
+        print("interrupted before the run started: nothing was written", file=sys.stderr)
+        sys.exit(130)
     if done:
         print(done)
         sys.exit(0)

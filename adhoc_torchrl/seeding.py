@@ -9,7 +9,10 @@ the checkpoint), so the published baseline numbers stand.
 """
 from __future__ import annotations
 
-import torch
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import torch
 
 SPLIT = 1_000_003  # a prime above any purpose's offset
 
@@ -34,8 +37,10 @@ def stream_seed(seed: int, purpose: str) -> int:
     return int(seed) if offset is None else int(seed) * SPLIT + offset
 
 
-def stream(seed: int, purpose: str, device: torch.device | str = "cpu") -> torch.Generator:
+def stream(seed: int, purpose: str, device: "torch.device | str" = "cpu") -> "torch.Generator":
     """A fresh generator for stream ``purpose``."""
+    import torch  # here: the config checks import this module before torch is loaded
+
     return torch.Generator(device=device).manual_seed(stream_seed(seed, purpose))
 
 

@@ -188,3 +188,19 @@ def test_the_readme_lists_every_tensorboard_tag_the_runs_write(tmp_path):
     listed = set(re.findall(r"`([a-z_]+/[a-z_/<>N]+)`", paragraph))
     written = {re.sub(r"final/mean_after_\d+", "final/mean_after_<N>", tag) for tag in written}
     assert written == listed, (written - listed, listed - written)
+
+
+def test_the_command_line_checks_a_config_without_loading_torch():
+    code = ("import sys; from adhoc_torchrl import cli; cli.check_command_line(['agent=mcts', 'team=aware'], cli.AGENTS, "
+            "cli.TEAMS); print('torch' in sys.modules)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert result.stdout.strip() == "False"
+
+
+def test_the_command_lines_agents_and_teams_are_the_registries():
+    from adhoc_torchrl import cli
+    from adhoc_torchrl.agents.registry import AGENTS
+    from adhoc_torchrl.envs.teams import TEAMS
+
+    assert sorted(cli.AGENTS) == sorted(AGENTS) and sorted(cli.TEAMS) == sorted(TEAMS)

@@ -188,3 +188,11 @@ def test_unknown_team_is_a_clear_error():
 def test_bad_team_options_are_clear_errors(options, message):
     with pytest.raises(ValueError, match=message):
         make_team("aware", **options)
+
+
+def test_the_option_names_are_the_action_order():
+    from adhoc_torchrl.envs.options import CELL_ORDER, MOVE_NAMES
+    from adhoc_torchrl.envs.thesis_path import NEIGHBOUR_ORDER
+
+    assert MOVE_NAMES == ACTION_NAMES[:4]
+    assert tuple(MOVE_NAMES.index(name) for name in CELL_ORDER) == NEIGHBOUR_ORDER

@@ -12,8 +12,10 @@ from tensordict.nn import TensorDictModuleBase
 from adhoc_torchrl.agents.base import AdHocAgent
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.learning.buffer import rollout_transitions
-from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
-from adhoc_torchrl.planning.policy import MCTSPolicy, PlannerConfig
+from adhoc_torchrl.learning.config import LearnerConfig
+from adhoc_torchrl.learning.learner import OnlineLearner
+from adhoc_torchrl.planning.policy import MCTSPolicy
+from adhoc_torchrl.planning.types import PlannerConfig
 from adhoc_torchrl.seeding import stream
 from adhoc_torchrl.planning.simulators import learned_simulator, plastic_nn_simulator, plastic_simulator, team_rollout
 from adhoc_torchrl.planning.types import RolloutPolicy, Simulator

@@ -12,12 +12,12 @@ from itertools import permutations
 
 import torch
 
+from adhoc_torchrl.envs.options import MIN_SIZE
 from adhoc_torchrl.envs.torus import NUM_MOVES, TorusTables, torus_tables
 
 PREY = 0
 NUM_PREDATORS = 4
 NUM_ENTITIES = 1 + NUM_PREDATORS
-MIN_SIZE = 3
 
 
 def check_size(size: int) -> int:

@@ -14,17 +14,16 @@ scan of the prey's cells, the first-minimum trick, the fallbacks and the tables.
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
 from functools import lru_cache, partial
 from typing import Callable, Sequence
 
 import torch
 
-from adhoc_torchrl.envs.torus import ACTION_NAMES, DOWN, LEFT, NUM_MOVES, RIGHT, STAY, UP, TorusTables, torus_tables
+from adhoc_torchrl.envs.torus import DOWN, LEFT, NUM_MOVES, RIGHT, STAY, UP, TorusTables, torus_tables
 from adhoc_torchrl.envs.paths import first_step_ids
 from adhoc_torchrl.envs.thesis_path import NEIGHBOUR_ORDER, thesis_path_table
 from adhoc_torchrl.envs.rules import NUM_PREDATORS, PREY
-from adhoc_torchrl.settings import Settings, choice
+from adhoc_torchrl.envs.options import HELD_DESTINATION, PATHS, team_keywords
 
 # The move that undoes each move, and each axis's step the positive / negative way (x, y).
 OPPOSITE = torch.tensor([DOWN, UP, RIGHT, LEFT, STAY])  # index 4 (not next to the prey): stay
@@ -33,8 +32,6 @@ AXIS_NEGATIVE = torch.tensor([LEFT, DOWN])
 
 TeamPolicy = Callable[[torch.Tensor, int, "torch.Generator | None"], torch.Tensor]
 
-HELD_DESTINATION = ("approach", "random")  # the first of each is the default (the thesis code's)
-PATHS = ("thesis", "shortest")
 
 
 @lru_cache(maxsize=None)
@@ -260,50 +257,8 @@ def _thesis_first_step(
 TEAMS: dict[str, TeamPolicy] = {"greedy": greedy, "aware": aware}
 
 
-def _names(moves: Sequence[int]) -> list[str]:
-    return [ACTION_NAMES[move] for move in moves]
-
-
-@dataclass(frozen=True)
-class GreedyOptions(Settings):
-    """``team=greedy``'s options (``greedy``'s keywords, by name)."""
-
-    cell_order: list = field(default_factory=lambda: _names(NEIGHBOUR_ORDER))  # the prey's neighbour cells in scan order: ties go to the first
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        names = ACTION_NAMES[:NUM_MOVES]
-        value = self.cell_order
-        if isinstance(value, str) or sorted(map(str, value)) != sorted(names):
-            shown = value if isinstance(value, str) else list(value)
-            raise ValueError(f"cell_order={shown!r} is invalid: must list {', '.join(names)} once each")
-
-    def keywords(self) -> dict:
-        """The team function's keyword arguments."""
-        return {**asdict(self), "cell_order": tuple(ACTION_NAMES.index(str(name)) for name in self.cell_order)}
-
-
-@dataclass(frozen=True)
-class AwareOptions(GreedyOptions):
-    """``team=aware``'s options (``aware``'s keywords)."""
-
-    held_destination: str = choice(HELD_DESTINATION[0], HELD_DESTINATION)  # approach (head there, enter once vacated) or random
-    path: str = choice(PATHS[0], PATHS)  # thesis: the thesis code's A* first step; shortest: a shortest path, ties in action order
-
-
-TEAM_OPTIONS: dict[str, type[GreedyOptions]] = {"greedy": GreedyOptions, "aware": AwareOptions}
-
-
 def make_team(name: str, **options) -> TeamPolicy:
-    """The team ``name`` with its options (``TEAM_OPTIONS``; ``team.<option>=`` on the command line)."""
+    """The team ``name`` with its options (``options.TEAM_OPTIONS``; ``team.<option>=`` on the command line)."""
     if name not in TEAMS:
         raise ValueError(f"team {name!r} is unknown: choose one of {', '.join(TEAMS)}")
-    allowed = [f.name for f in fields(TEAM_OPTIONS[name])]
-    for key in options:
-        if key not in allowed:
-            raise ValueError(f"team.{key} is not an option of team {name}: choose from {', '.join(allowed)}")
-    try:
-        settings = TEAM_OPTIONS[name](**options)
-    except ValueError as error:
-        raise ValueError(f"team.{error}") from None
-    return partial(TEAMS[name], **settings.keywords())
+    return partial(TEAMS[name], **team_keywords(name, options))

@@ -12,8 +12,6 @@ import os
 from pathlib import Path
 from typing import Any, BinaryIO, Callable
 
-import torch
-
 CHECKPOINT = "checkpoint.pt"
 RUN_FORMAT = "adhoc_torchrl.run"
 
@@ -38,6 +36,8 @@ def write_json_atomic(path: Path, payload: dict) -> None:
 
 
 def save_atomic(path: Path, payload: dict) -> None:
+    import torch
+
     write_atomic(path, lambda f: torch.save(payload, f))
 
 
@@ -79,6 +79,8 @@ def config_changes(saved: dict, config: dict) -> list[str]:
 def load_run_checkpoint(path: Path, config: dict) -> dict[str, Any]:
     """The state saved at ``path`` by a run that ``config`` (a resolved config dict) may
     go on with; ``CheckpointError`` names the first setting that forbids it."""
+    import torch  # here, not at the top: the command line checks configs without torch
+
     try:
         state = torch.load(path, map_location="cpu", weights_only=False)
     except Exception as error:  # damaged files raise several types
@@ -92,3 +94,25 @@ def load_run_checkpoint(path: Path, config: dict) -> dict[str, Any]:
         saved, here = flat_config(state["config"]), flat_config(config)
         raise CheckpointError(f"checkpoint {path} belongs to another config: {key}={saved.get(key)!r} there, {here.get(key)!r} here")
     return state
+
+
+def schedule(cfg) -> list[int]:
+    """The training episodes after which the run is evaluated, in order."""
+    return sorted(set(int(c) for c in cfg.train.evaluate_after))
+
+
+def evaluated(evaluations: list[dict]) -> list[int]:
+    return [e["after_episodes"] for e in evaluations]
+
+
+def resumable(cfg, run_dir: Path) -> bool:
+    """Whether ``run_dir`` holds a complete run of ``cfg`` (True), nothing or a run of
+    ``cfg`` to resume (False); a checkpoint of another config raises ``CheckpointError``.
+    Cheap: it builds nothing, so a refused resume can be told before anything is written."""
+    checkpoint = run_dir / CHECKPOINT
+    if not checkpoint.exists():
+        return False
+    from omegaconf import OmegaConf
+
+    state = load_run_checkpoint(checkpoint, OmegaConf.to_container(cfg, resolve=True))
+    return evaluated(state["evaluations"]) == schedule(cfg)

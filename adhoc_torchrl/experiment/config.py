@@ -17,11 +17,10 @@ from dataclasses import MISSING, dataclass, fields
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
-from adhoc_torchrl.agents.dqn import DQNConfig
-from adhoc_torchrl.envs.rules import MIN_SIZE
-from adhoc_torchrl.envs.teams import TEAM_OPTIONS, make_team
-from adhoc_torchrl.learning.learner import LearnerConfig
-from adhoc_torchrl.planning.policy import PlannerConfig
+from adhoc_torchrl.agents.config import DQNConfig
+from adhoc_torchrl.envs.options import MIN_SIZE, TEAM_OPTIONS, team_keywords
+from adhoc_torchrl.learning.config import LearnerConfig
+from adhoc_torchrl.planning.types import PlannerConfig
 from adhoc_torchrl.seeding import MAX_SEED
 from adhoc_torchrl.settings import Settings, flag, integer, integers, number, text
 
@@ -178,7 +177,7 @@ def validate(cfg: DictConfig, known_agents, known_teams) -> None:
     if cfg.team.name not in known_teams:
         raise ConfigError(f"team={cfg.team.name} is not available: choose one of {', '.join(known_teams)}")
     try:
-        make_team(cfg.team.name, **team_options(cfg))
+        team_keywords(cfg.team.name, team_options(cfg))
         RunConfig(**{f.name: cfg[f.name] for f in fields(RunConfig)})
         for section, settings in SECTIONS.items():
             settings.from_section(OmegaConf.to_container(cfg[section], resolve=True), section)

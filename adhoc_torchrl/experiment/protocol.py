@@ -10,12 +10,10 @@ uninterrupted one gives.
 from __future__ import annotations
 
 import hashlib
-import signal
 import sys
 import time
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Callable
 
 import torch
 from omegaconf import DictConfig, OmegaConf
@@ -26,10 +24,11 @@ from adhoc_torchrl.agents.base import AdHocAgent
 from adhoc_torchrl.agents.registry import make_agent
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.experiment.checkpoint import (
-    CHECKPOINT, RUN_FORMAT, flat_config, load_run_checkpoint, save_atomic, write_json_atomic,
+    CHECKPOINT, RUN_FORMAT, evaluated, flat_config, load_run_checkpoint, save_atomic, schedule, write_json_atomic,
 )
 from adhoc_torchrl.experiment.config import team_options
 from adhoc_torchrl.experiment.evaluation import evaluation_start_states, play_episodes, summarize
+from adhoc_torchrl.experiment.signals import sigterm_as_interrupt
 from adhoc_torchrl.seeding import evaluation_seed, stream_seed
 
 def make_env(cfg: DictConfig, batch_size: int) -> AdHocEnv:
@@ -43,48 +42,6 @@ def make_env(cfg: DictConfig, batch_size: int) -> AdHocEnv:
         device=cfg.device,
         seed=stream_seed(cfg.seed, "env"),
     )
-
-
-def schedule(cfg: DictConfig) -> list[int]:
-    """The training episodes after which the run is evaluated, in order."""
-    return sorted(set(int(c) for c in cfg.train.evaluate_after))
-
-
-def evaluated(evaluations: list[dict]) -> list[int]:
-    return [e["after_episodes"] for e in evaluations]
-
-
-def resumable(cfg: DictConfig, run_dir: Path) -> bool:
-    """Whether ``run_dir`` holds a complete run of ``cfg`` (True), nothing or a run of
-    ``cfg`` to resume (False); a checkpoint of another config raises ``CheckpointError``.
-    Cheap: it builds nothing, so a refused resume can be told before anything is written."""
-    checkpoint = run_dir / CHECKPOINT
-    if not checkpoint.exists():
-        return False
-    state = load_run_checkpoint(checkpoint, OmegaConf.to_container(cfg, resolve=True))
-    return evaluated(state["evaluations"]) == schedule(cfg)
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM (a cluster's pre-emption): stops the run like Ctrl-C, told apart by its exit code."""
-
-
-@contextmanager
-def sigterm_as_interrupt() -> Iterator[None]:
-    """Let SIGTERM stop the run like Ctrl-C does."""
-
-    def interrupt(signum, frame):
-        raise Terminated
-
-    try:
-        previous = signal.signal(signal.SIGTERM, interrupt)
-    except ValueError:  # not the main thread: leave signals alone
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 class Experiment:

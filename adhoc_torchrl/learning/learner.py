@@ -6,7 +6,6 @@ or over that episode alone (``data="episode"``, the thesis text's variant).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Iterator
 
 import torch
@@ -15,24 +14,10 @@ from tensordict import TensorDictBase
 from adhoc_torchrl.learning.buffer import make_transition_buffer, rollout_transitions
 from adhoc_torchrl.learning.losses import TeammateLoss, make_world_model_loss
 from adhoc_torchrl.learning.metrics import model_metrics
-from adhoc_torchrl.learning.models import WORLD_MODELS, TeammateModel, make_world_model
+from adhoc_torchrl.learning.config import LearnerConfig
+from adhoc_torchrl.learning.models import TeammateModel, make_world_model
 from adhoc_torchrl.envs.rules import check_size
 from adhoc_torchrl.seeding import stream, stream_seed
-from adhoc_torchrl.settings import Settings, choice, integer, number
-
-@dataclass(frozen=True)
-class LearnerConfig(Settings):
-    """The ``learner`` section: the world and teammate models of the learning agents."""
-
-    world_model: str = choice("mse", WORLD_MODELS)  # mse: the thesis's regression of the state change; categorical: a distribution per entity
-    hidden: int = integer(128, minimum=1)  # units of each hidden layer
-    lr: float = number(1e-3, low=0, low_open=True)  # Adam
-    batch_size: int = integer(64, minimum=1)
-    epochs: int = integer(1, minimum=1)  # passes over the data after each training episode
-    data: str = choice("buffer", ("buffer", "episode"))  # buffer: every transition so far; episode: the last episode only (the thesis text)
-    capacity: int = integer(100_000, minimum=1)  # replay buffer transitions
-    capture_weight: float = number(30.0, low=0, low_open=True)  # BCE pos_weight of the capture head: a capture is about one step in a hundred
-
 
 class OnlineLearner:
     """The teammate and world models, their losses, one Adam, and the buffer.

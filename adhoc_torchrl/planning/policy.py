@@ -1,27 +1,13 @@
 """UCT planning as a TorchRL policy: state in, predator 0's action out."""
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
 from adhoc_torchrl.planning.search import uct_search
-from adhoc_torchrl.planning.types import RolloutPolicy, SearchConfig, Simulator
-from adhoc_torchrl.settings import choice, integer
-
-ROLLOUTS = ("random", "team")
-
-
-@dataclass(frozen=True)
-class PlannerConfig(SearchConfig):
-    """The ``planner`` section: the search's own settings, the rollout moves, root parallelism."""
-
-    rollout: str = choice("random", ROLLOUTS)  # random (the thesis) or team: predator 0 moves as the agent thinks the team would
-    parallel_batch: int = integer(1024, minimum=1)  # root parallelism: trees per state = parallel_batch // states searched
-    min_tree_playouts: int = integer(8, minimum=1)  # ... but no tree with fewer playouts than this
+from adhoc_torchrl.planning.types import PlannerConfig, RolloutPolicy, Simulator
 
 
 class MCTSPolicy(TensorDictModuleBase):

@@ -5,11 +5,12 @@ Types only; nothing here knows the pursuit world.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import TYPE_CHECKING, Callable, Protocol
 
-import torch
+from adhoc_torchrl.settings import Settings, choice, integer, number
 
-from adhoc_torchrl.settings import Settings, integer, number
+if TYPE_CHECKING:  # annotations only: the settings are checked before torch loads
+    import torch
 
 
 class Simulator(Protocol):
@@ -28,13 +29,13 @@ class Simulator(Protocol):
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]: ...
 
 
-RolloutPolicy = Callable[[torch.Tensor, "torch.Generator | None"], torch.Tensor]
+RolloutPolicy = Callable[["torch.Tensor", "torch.Generator | None"], "torch.Tensor"]
 """``(states[B, ...], generator) -> actions[B]``: the moves of a rollout."""
 
-SelectionRule = Callable[[torch.Tensor, torch.Tensor, float], torch.Tensor]
+SelectionRule = Callable[["torch.Tensor", "torch.Tensor", float], "torch.Tensor"]
 """``(visits[M, A], value_sums[M, A], c) -> actions[M]``: the action taken at a decision node."""
 
-RootChoice = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+RootChoice = Callable[["torch.Tensor", "torch.Tensor"], "torch.Tensor"]
 """``(visits[B, A], values[B, A]) -> actions[B]``: the action played, from the root statistics."""
 
 
@@ -46,6 +47,19 @@ class SearchConfig(Settings):
     depth: int = integer(10, minimum=1)  # steps per playout, counted from the root: the tree's, then the rollout's
     c: float = number(10.0, low=0)  # UCT exploration constant
     width: int = integer(8, minimum=1)  # distinct sampled outcomes kept below one (node, action)
+
+
+ROLLOUTS = ("random", "team")
+
+
+@dataclass(frozen=True)
+class PlannerConfig(SearchConfig):
+    """The ``planner`` section (``MCTSPolicy``'s settings): the search's own, the rollout
+    moves, root parallelism."""
+
+    rollout: str = choice("random", ROLLOUTS)  # random (the thesis) or team: predator 0 moves as the agent thinks the team would
+    parallel_batch: int = integer(1024, minimum=1)  # root parallelism: trees per state = parallel_batch // states searched
+    min_tree_playouts: int = integer(8, minimum=1)  # ... but no tree with fewer playouts than this
 
 
 @dataclass

@@ -1,0 +1,62 @@
+"""The teams' options and the world's size limit, as settings that check themselves.
+
+Torch-free, so the command line can check a config before loading torch.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields
+
+from adhoc_torchrl.settings import Settings, choice
+
+MIN_SIZE = 3  # the smallest torus on which the four cells around the prey are distinct
+MOVE_NAMES = ("up", "down", "left", "right")  # a predator's actions 0..3 (envs/torus.py)
+CELL_ORDER = ("right", "left", "up", "down")  # the thesis code's scan of the prey's neighbour cells
+HELD_DESTINATION = ("approach", "random")  # the first of each is the default (the thesis code's)
+PATHS = ("thesis", "shortest")
+
+
+@dataclass(frozen=True)
+class GreedyOptions(Settings):
+    """``team=greedy``'s options (``greedy``'s keywords, by name)."""
+
+    cell_order: list = field(default_factory=lambda: list(CELL_ORDER))  # the prey's neighbour cells in scan order: ties go to the first
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        names = MOVE_NAMES
+        value = self.cell_order
+        if isinstance(value, str) or sorted(map(str, value)) != sorted(names):
+            shown = value if isinstance(value, str) else list(value)
+            raise ValueError(f"cell_order={shown!r} is invalid: must list {', '.join(names)} once each")
+
+    def keywords(self) -> dict:
+        """The team function's keyword arguments."""
+        return {**asdict(self), "cell_order": tuple(MOVE_NAMES.index(str(name)) for name in self.cell_order)}
+
+
+@dataclass(frozen=True)
+class AwareOptions(GreedyOptions):
+    """``team=aware``'s options (``aware``'s keywords)."""
+
+    held_destination: str = choice(HELD_DESTINATION[0], HELD_DESTINATION)  # approach (head there, enter once vacated) or random
+    path: str = choice(PATHS[0], PATHS)  # thesis: the thesis code's A* first step; shortest: a shortest path, ties in action order
+
+
+TEAM_OPTIONS: dict[str, type[GreedyOptions]] = {"greedy": GreedyOptions, "aware": AwareOptions}
+
+
+
+
+def team_keywords(name: str, options: dict) -> dict:
+    """The keyword arguments of team ``name``'s function for ``options`` (names as on the
+    command line); ``ValueError`` names a bad option or value as ``team.<option>``."""
+    if name not in TEAM_OPTIONS:
+        raise ValueError(f"team {name!r} is unknown: choose one of {', '.join(TEAM_OPTIONS)}")
+    allowed = [f.name for f in fields(TEAM_OPTIONS[name])]
+    for key in options:
+        if key not in allowed:
+            raise ValueError(f"team.{key} is not an option of team {name}: choose from {', '.join(allowed)}")
+    try:
+        return TEAM_OPTIONS[name](**options).keywords()
+    except ValueError as error:
+        raise ValueError(f"team.{error}") from None

@@ -1,0 +1,22 @@
+"""The ``learner`` settings (torch-free, so a config is checked before torch loads)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from adhoc_torchrl.settings import Settings, choice, integer, number
+
+WORLD_MODEL_KINDS = ("mse", "categorical")  # learning/models.py's WORLD_MODELS, by name
+
+
+@dataclass(frozen=True)
+class LearnerConfig(Settings):
+    """The ``learner`` section: the world and teammate models of the learning agents."""
+
+    world_model: str = choice("mse", WORLD_MODEL_KINDS)  # mse: the thesis's regression of the state change; categorical: a distribution per entity
+    hidden: int = integer(128, minimum=1)  # units of each hidden layer
+    lr: float = number(1e-3, low=0, low_open=True)  # Adam
+    batch_size: int = integer(64, minimum=1)
+    epochs: int = integer(1, minimum=1)  # passes over the data after each training episode
+    data: str = choice("buffer", ("buffer", "episode"))  # buffer: every transition so far; episode: the last episode only (the thesis text)
+    capacity: int = integer(100_000, minimum=1)  # replay buffer transitions
+    capture_weight: float = number(30.0, low=0, low_open=True)  # BCE pos_weight of the capture head: a capture is about one step in a hundred
