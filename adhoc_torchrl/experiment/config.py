@@ -4,8 +4,9 @@ and what is allowed, before anything is written.
 
 Every setting's default and check lives in its dataclass (``settings.Settings``):
 ``WorldConfig``, ``TrainConfig``, ``EvalConfig``, ``LoggerConfig`` and ``RunConfig``
-here, ``PlannerConfig`` beside the planner, ``LearnerConfig`` beside the learner,
-``DQNConfig`` beside DQN and the team options beside the teams. ``register``
+here, ``PlannerConfig`` in ``planning/types.py``, ``LearnerConfig`` in
+``learning/config.py``, ``DQNConfig`` in ``agents/config.py`` and the team options in
+``envs/options.py``: all torch-free, so a command line is checked before torch loads. ``register``
 stores their defaults in Hydra's ConfigStore, where ``conf/`` picks them up;
 ``python train.py --cfg job`` prints the whole composed config.
 """

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Callable
 
 import torch
 from scipy import stats
@@ -19,13 +20,19 @@ def evaluation_start_states(count: int, size: int, seed: int) -> torch.Tensor:
     return sample_start_positions(count, check_size(size), generator)
 
 
-def play_episodes(env: PursuitEnv, policy: TensorDictModuleBase, start_positions: torch.Tensor) -> torch.Tensor:
+def play_episodes(
+    env: PursuitEnv,
+    policy: TensorDictModuleBase,
+    start_positions: torch.Tensor,
+    on_step: Callable[[int], None] | None = None,
+) -> torch.Tensor:
     """Play one episode per start state, all at once, until each ends.
 
     ``env.batch_size`` must equal the number of start states. Returns the steps
     each episode lasted ([E] long); a capped episode lasts ``env.max_steps``.
     Only the worlds still running are handed to the policy (a planner's time goes
-    where it counts); finished worlds step on unobserved.
+    where it counts); finished worlds step on unobserved. ``on_step`` is told
+    after every step how many episodes have ended so far (a progress bar).
     """
     count = start_positions.shape[0]
     td = env.reset(
@@ -42,6 +49,8 @@ def play_episodes(env: PursuitEnv, policy: TensorDictModuleBase, start_positions
         steps[ended] = td["next", "step_count"].view(-1)[ended]
         running &= ~ended
         td = env.step_mdp(td)
+        if on_step is not None:
+            on_step(count - int(running.sum()))
     return steps.cpu()
 
 

@@ -88,7 +88,15 @@ class Experiment:
     def evaluate(self, after_episodes: int) -> dict:
         self.eval_env.set_seed(evaluation_seed(self.cfg.seed, after_episodes))
         began = time.perf_counter()
-        steps = play_episodes(self.eval_env, self.agent.policy, self.starts)
+        bar = tqdm(total=self.cfg.world.max_steps, disable=not self.progress, desc=f"evaluation after {after_episodes}",
+                   unit="step", leave=False)
+
+        def advance(ended: int) -> None:
+            bar.update(1)
+            bar.set_postfix(episodes=f"{ended}/{self.cfg.eval.episodes} ended", refresh=False)
+
+        steps = play_episodes(self.eval_env, self.agent.policy, self.starts, advance)
+        bar.close()
         seconds = time.perf_counter() - began
         score = summarize(steps, self.cfg.world.max_steps, self.cfg.eval.confidence)
         if self.logger is not None:

@@ -1,5 +1,5 @@
 # Teammate-aware predators (SPEC.md §2): the cells around the prey assigned farthest predator
-# first, then a path there. Options (team.<name>=...): AwareOptions in adhoc_torchrl/envs/teams.py.
+# first, then a path there. Options (team.<name>=...): AwareOptions in adhoc_torchrl/envs/options.py.
 defaults:
   - aware_settings
   - _self_

@@ -1,5 +1,5 @@
 # Greedy predators (SPEC.md §2): the nearest free cell next to the prey, along the longer axis first.
-# Options (team.<name>=...): GreedyOptions in adhoc_torchrl/envs/teams.py.
+# Options (team.<name>=...): GreedyOptions in adhoc_torchrl/envs/options.py.
 defaults:
   - greedy_settings
   - _self_
