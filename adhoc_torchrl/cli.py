@@ -18,7 +18,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from adhoc_torchrl.envs.options import TEAM_OPTIONS
-from adhoc_torchrl.experiment.checkpoint import CheckpointError, resumable
+from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, CheckpointError, resumable
 from adhoc_torchrl.experiment.signals import Terminated
 from adhoc_torchrl.experiment.config import (
     CONFIG_PACKAGE, ConfigError, check_command_line, check_group_overrides, group_options, quote_group_values, validate,
@@ -73,8 +73,8 @@ def main(cfg: DictConfig) -> None:
     except CheckpointError as error:
         sys.exit(f"error: {error}")
     except KeyboardInterrupt as interrupt:
-        print(f"interrupted: the last complete checkpoint is in {run_dir}; resume with hydra.run.dir={run_dir}",
-              file=sys.stderr)
+        kept = "the last complete checkpoint is in" if (run_dir / CHECKPOINT).exists() else "no checkpoint yet in"
+        print(f"interrupted: {kept} {run_dir}; resume with hydra.run.dir={run_dir}", file=sys.stderr)
         sys.exit(143 if isinstance(interrupt, Terminated) else 130)
     log.info(f"results: {run_dir / 'results.json'}")
 
@@ -95,15 +95,33 @@ def resume_arguments(argv: list[str]) -> list[str]:
     return [*kept, *extra, f"hydra.run.dir={run_dir}"]
 
 
+def make_output_dirs(argv: list[str]) -> None:
+    """Create a given ``hydra.run.dir`` or ``hydra.sweep.dir`` (the config has passed), so
+    that one that cannot be written is refused in one line rather than in Hydra's traceback."""
+    for arg in argv:
+        key, _, value = arg.partition("=")
+        if key not in ("hydra.run.dir", "hydra.sweep.dir") or "${" in value:
+            continue
+        try:
+            Path(value).mkdir(parents=True, exist_ok=True)
+            probe = Path(value) / ".write-test"
+            probe.touch()
+            probe.unlink()
+        except OSError as error:
+            raise ConfigError(f"{key}={value} cannot be written: {error.strerror or error}") from None
+
+
 def preflight(argv: list[str]) -> str | None:
     """Everything refused before Hydra writes a run directory: bad groups and values
-    (each job of a sweep), and a run directory holding another config's checkpoint.
-    Returns the line to print and stop with, if any."""
+    (each job of a sweep), a directory that cannot be written, and a run directory
+    holding another config's checkpoint. Returns the line to print and stop with, if any."""
     check_group_overrides(argv)
     jobs = check_command_line(argv, AGENTS, TEAMS)
     run_dir = run_dir_given(argv)
     if run_dir is not None and len(jobs) == 1 and resumable(jobs[0], run_dir):
         return f"the run in {run_dir} is complete: nothing to do"
+    if jobs:
+        make_output_dirs(argv)
     return None
 
 
@@ -121,4 +139,8 @@ def train() -> None:
         print(done)
         sys.exit(0)
     sys.argv[1:] = quote_group_values(sys.argv[1:])
-    main()
+    try:
+        main()
+    except KeyboardInterrupt:  # inside Hydra, before the run began (the run's own interrupts exit in main)
+        print("interrupted before the run started", file=sys.stderr)
+        sys.exit(130)

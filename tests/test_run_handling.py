@@ -47,6 +47,25 @@ def test_bad_values_are_one_line_and_write_nothing(arg, message, tmp_path):
     assert not (tmp_path / "outputs").exists()  # no run directory for a refused config
 
 
+@pytest.mark.skipif(os.geteuid() == 0 if hasattr(os, "geteuid") else False, reason="root writes anywhere")
+def test_a_read_only_run_directory_is_one_line(tmp_path):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    result = train("eval.episodes=2", f"hydra.run.dir={locked}/run", cwd=tmp_path)
+    locked.chmod(0o755)
+    assert result.returncode == 1 and len(result.stderr.strip().splitlines()) == 1
+    assert f"hydra.run.dir={locked}/run cannot be written: Permission denied" in result.stderr
+    assert not (locked / "run").exists()
+
+
+def test_a_run_directory_under_a_file_is_one_line(tmp_path):
+    (tmp_path / "afile").write_text("")
+    result = train("eval.episodes=2", "hydra.run.dir=afile/run", cwd=tmp_path)
+    assert result.returncode == 1 and len(result.stderr.strip().splitlines()) == 1
+    assert "hydra.run.dir=afile/run cannot be written: Not a directory" in result.stderr
+
+
 def test_a_bad_job_of_a_sweep_stops_the_sweep_before_it_starts(tmp_path):
     result = train("-m", "agent=handcoded", "eval.episodes=5,0", "hydra.sweep.dir=sweep", cwd=tmp_path)
     assert result.returncode == 1 and "eval.episodes=0 is invalid" in result.stderr
