@@ -138,9 +138,16 @@ def train() -> None:
     if done:
         print(done)
         sys.exit(0)
+    sweep = any(arg in ("-m", "--multirun") for arg in sys.argv[1:])
+    if sweep:  # an interrupted parallel sweep's worker semaphores are cleaned up, not worth a warning
+        os.environ.setdefault("PYTHONWARNINGS", "ignore:resource_tracker:UserWarning")
     sys.argv[1:] = quote_group_values(sys.argv[1:])
     try:
         main()
-    except KeyboardInterrupt:  # inside Hydra, before the run began (the run's own interrupts exit in main)
-        print("interrupted before the run started", file=sys.stderr)
+    except KeyboardInterrupt:  # inside Hydra: before a run began, or a sweep's launcher while its jobs ran
+        if sweep:
+            print("interrupted: each job keeps its last checkpoint; resume the sweep with the same command "
+                  "and the same hydra.sweep.dir", file=sys.stderr)
+        else:
+            print("interrupted before the run started", file=sys.stderr)
         sys.exit(130)

@@ -223,3 +223,29 @@ def test_the_command_lines_agents_and_teams_are_the_registries():
     from adhoc_torchrl.envs.teams import TEAMS
 
     assert sorted(cli.AGENTS) == sorted(AGENTS) and sorted(cli.TEAMS) == sorted(TEAMS)
+
+
+def test_ctrl_c_while_the_command_line_loads_is_one_line(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    process = subprocess.Popen([sys.executable, str(ROOT / "train.py"), "agent=mcts", "hydra.run.dir=run"], cwd=tmp_path,
+                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(0.3)  # loading: hydra, the config checks, Hydra's own start-up
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130 and len(stderr.strip().splitlines()) == 1, stderr
+    assert stderr.startswith("interrupted") and "Traceback" not in stderr
+
+
+def test_ctrl_c_on_a_parallel_sweep_says_how_to_resume_it(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    args = ["-m", "hydra/launcher=parallel", *SLOW, "seed=0,1", "hydra.sweep.dir=sweep"]
+    process = subprocess.Popen([sys.executable, str(ROOT / "train.py"), *args], cwd=tmp_path, env=env,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while len(list((tmp_path / "sweep").glob("*/checkpoint.pt"))) < 2 and time.monotonic() < deadline:
+        time.sleep(0.1)  # both jobs are training
+    os.killpg(process.pid, signal.SIGINT)  # Ctrl-C reaches the whole foreground group
+    _, stderr = process.communicate(timeout=120)
+    lines = stderr.strip().splitlines()
+    assert process.returncode == 130 and "Traceback" not in stderr and "leaked" not in stderr, stderr
+    assert len(lines) <= 3 and "resume the sweep with the same command and the same hydra.sweep.dir" in lines[-1]
