@@ -16,6 +16,11 @@ from conftest import compose_config
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def terminal_signals() -> None:
+    """In the child, Ctrl-C as at a terminal: a test run in the background inherits SIGINT ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def train(*args, cwd):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     return subprocess.run([sys.executable, str(ROOT / "train.py"), *args], cwd=cwd, env=env, capture_output=True,
@@ -91,7 +96,7 @@ def interrupted_run(args, run_dir: Path, signum, cwd: Path) -> subprocess.Comple
     """Start a run, send ``signum`` once its first checkpoint is written, wait for it."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     process = subprocess.Popen([sys.executable, str(ROOT / "train.py"), *args, f"hydra.run.dir={run_dir}"], cwd=cwd,
-                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=terminal_signals)
     checkpoint = run_dir / "checkpoint.pt"
     deadline = time.monotonic() + 120
     while not checkpoint.exists() and time.monotonic() < deadline:  # training has begun
@@ -228,7 +233,7 @@ def test_the_command_lines_agents_and_teams_are_the_registries():
 def test_ctrl_c_while_the_command_line_loads_is_one_line(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     process = subprocess.Popen([sys.executable, str(ROOT / "train.py"), "agent=mcts", "hydra.run.dir=run"], cwd=tmp_path,
-                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=terminal_signals)
     time.sleep(0.3)  # loading: hydra, the config checks, Hydra's own start-up
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=120)
@@ -240,7 +245,8 @@ def test_ctrl_c_on_a_parallel_sweep_says_how_to_resume_it(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     args = ["-m", "hydra/launcher=parallel", *SLOW, "seed=0,1", "hydra.sweep.dir=sweep"]
     process = subprocess.Popen([sys.executable, str(ROOT / "train.py"), *args], cwd=tmp_path, env=env,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                               preexec_fn=terminal_signals)
     deadline = time.monotonic() + 120
     while len(list((tmp_path / "sweep").glob("*/checkpoint.pt"))) < 2 and time.monotonic() < deadline:
         time.sleep(0.1)  # both jobs are training
