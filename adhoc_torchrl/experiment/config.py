@@ -20,12 +20,12 @@ from omegaconf import DictConfig, OmegaConf
 
 from adhoc_torchrl.agents.config import DQNConfig
 from adhoc_torchrl.envs.options import MIN_SIZE, TEAM_OPTIONS, team_keywords
+from adhoc_torchrl.experiment.checkpoint import flat_config
 from adhoc_torchrl.learning.config import LearnerConfig
 from adhoc_torchrl.planning.types import PlannerConfig
 from adhoc_torchrl.seeding import MAX_SEED
 from adhoc_torchrl.settings import Settings, flag, integer, integers, number, text
 
-GROUPS = ("agent", "team", "world")
 CONFIG_PACKAGE = "pkg://adhoc_torchrl.conf"  # conf/ at the repository's top, packaged as adhoc_torchrl.conf
 
 
@@ -218,18 +218,10 @@ def _unknown_key(error: Exception, job: tuple[str, ...]) -> str:
         return str(error).strip().splitlines()[0]
     key = found.group(1)
     rest = [arg for arg in job if arg.lstrip("+~").split("=")[0] != key]
-    known = list(_flat_keys(OmegaConf.to_container(compose_config(*rest))))
+    known = list(flat_config(OmegaConf.to_container(compose_config(*rest))))
     close = difflib.get_close_matches(key, known, n=1, cutoff=0.5)
     hint = f": did you mean {close[0]}?" if close else ""
     return f"{key} is not a setting{hint} (python train.py --cfg job lists them)"
-
-
-def _flat_keys(node: dict, prefix: str = ""):
-    for key, value in node.items():
-        if isinstance(value, dict):
-            yield from _flat_keys(value, f"{prefix}{key}.")
-        else:
-            yield f"{prefix}{key}"
 
 
 def check_command_line(argv: list[str], known_agents, known_teams) -> list[DictConfig]:

@@ -25,6 +25,8 @@ import math
 import sys
 from pathlib import Path
 
+from adhoc_torchrl.experiment.checkpoint import flat_config
+
 AGENT_ORDER = ["mcts", "plastic", "plastic_nn", "dqn", "handcoded", "random"]
 COLOURS = dict(zip(AGENT_ORDER, ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#7f7f7f", "#8c564b"]))
 HATCHES = ["", "//", "..", "xx"]
@@ -37,16 +39,6 @@ class ReportError(ValueError):
     """A directory that holds no usable results; the message is one line."""
 
 
-def _flat(config: dict, prefix: str = "") -> dict:
-    flat = {}
-    for key, value in config.items():
-        if isinstance(value, dict):
-            flat.update(_flat(value, f"{prefix}{key}."))
-        else:
-            flat[f"{prefix}{key}"] = json.dumps(value) if isinstance(value, list) else value
-    return flat
-
-
 def _config(path: Path, results: dict) -> dict:
     """The run's resolved config, flat, without what does not define the experiment."""
     config = results.get("config")
@@ -56,7 +48,7 @@ def _config(path: Path, results: dict) -> dict:
             from omegaconf import OmegaConf
 
             config = OmegaConf.to_container(OmegaConf.load(saved), resolve=False)
-    flat = _flat(config or {})
+    flat = flat_config(config or {})
     return {k: v for k, v in flat.items() if not k.startswith(NOT_THE_EXPERIMENT) and not k.startswith("hydra.")}
 
 
