@@ -33,7 +33,6 @@ AXIS_NEGATIVE = torch.tensor([LEFT, DOWN])
 TeamPolicy = Callable[[torch.Tensor, int, "torch.Generator | None"], torch.Tensor]
 
 
-
 @lru_cache(maxsize=None)
 def _scan(cell_order: tuple[int, ...], device: torch.device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """The scan order as tensors [4] each: the move from the prey to each scanned
@@ -43,9 +42,8 @@ def _scan(cell_order: tuple[int, ...], device: torch.device) -> tuple[torch.Tens
     return order, OPPOSITE.to(device).index_select(0, order), place.to(torch.int16)
 
 
-def _prey_cells(prey: torch.Tensor, cell_order: Sequence[int], tables: TorusTables) -> torch.Tensor:
-    """The prey's neighbour cells in scan order: [B] -> [4 cells, B]."""
-    order = _scan(tuple(cell_order), prey.device)[0]
+def _prey_cells(prey: torch.Tensor, order: torch.Tensor, tables: TorusTables) -> torch.Tensor:
+    """The prey's neighbour cells in scan order (``order``, from ``_scan``): [B] -> [4 cells, B]."""
     return tables.step(prey.unsqueeze(0), order.view(-1, 1))
 
 
@@ -127,7 +125,7 @@ def greedy(
     predators = ids[PREY + 1 :]  # [4, B]
 
     adjacent, toward_prey = _toward_prey(predators, tables.around(ids[PREY]), tables)
-    cells = _prey_cells(ids[PREY], cell_order, tables)  # [4 cells, B]
+    cells = _prey_cells(ids[PREY], _scan(tuple(cell_order), positions.device)[0], tables)  # [4 cells, B]
     cell_taken = _taken(cells, ids)  # [4 cells, B]
     dist = tables.dist(cells.unsqueeze(1), predators.unsqueeze(0))  # [4 cells, 4 pred, B]
     dist = dist.masked_fill(cell_taken.unsqueeze(1), 4 * size)
@@ -199,7 +197,8 @@ def aware(
     random = _random_moves(positions.shape[0], positions.device, generator)  # [4, B]
     ids = tables.entity_ids(positions)  # [5, B]
     predators = ids[PREY + 1 :]
-    cells = _prey_cells(ids[PREY], cell_order, tables)  # [4 cells, B]
+    order, back, place = _scan(tuple(cell_order), positions.device)
+    cells = _prey_cells(ids[PREY], order, tables)  # [4 cells, B]
     slot = _assign(predators, cells, tables)  # [4 pred, B]
     dest = cells.gather(0, slot)  # [4, B]
     _, toward_prey = _toward_prey(predators, tables.around(ids[PREY]), tables)
@@ -209,9 +208,8 @@ def aware(
     elif held_destination != "random":
         raise ValueError(f"held_destination={held_destination!r} is invalid: choose one of {', '.join(HELD_DESTINATION)}")
     if path == "thesis":
-        back = _scan(tuple(cell_order), positions.device)[1]
         prey_side = back.index_select(0, slot.view(-1)).view(slot.shape)  # the prey's side of each destination
-        step, found = _thesis_first_step(predators, obstacles, dest, prey_side, cell_order, tables)
+        step, found = _thesis_first_step(predators, obstacles, dest, prey_side, place, tables)
     elif path == "shortest":
         step, found = first_step_ids(predators, obstacles, dest, tables)
     else:
@@ -224,7 +222,7 @@ def _thesis_first_step(
     obstacles: torch.Tensor,
     dest: torch.Tensor,
     prey_side: torch.Tensor,
-    cell_order: Sequence[int],
+    place: torch.Tensor,
     tables: TorusTables,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The thesis path rule's first step (``thesis_path``): predators, dest, prey_side
@@ -233,7 +231,7 @@ def _thesis_first_step(
 
     The table's step where no other predator that is an obstacle stands on a
     cell its search tested; elsewhere the table's step if it starts a shortest
-    path, else the first shortest step in ``cell_order``.
+    path, else the first shortest step in the scan order (``place``: each move's place in it, ``_scan``).
     """
     table = thesis_path_table(tables.size, predators.device)
     cells = tables.size * tables.size
@@ -247,7 +245,7 @@ def _thesis_first_step(
     exact = (prefer >= 0) & ~(tested & blocks & others).amax(0)
     # Ties among shortest first steps: the table's step, then the scan order ([4 nbr, 4 pred, B]).
     neighbour = tables.directions.view(-1, 1, 1)
-    place = _scan(tuple(cell_order), predators.device)[2].view(-1, 1, 1)
+    place = place.view(-1, 1, 1)
     demoted = (neighbour != prefer.unsqueeze(0)).to(torch.int16) * NUM_MOVES
     preference = (place + demoted) * NUM_MOVES + neighbour
     step, found = first_step_ids(predators, obstacles, dest, tables, preference)
