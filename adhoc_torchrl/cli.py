@@ -21,7 +21,8 @@ from adhoc_torchrl.envs.options import TEAM_OPTIONS
 from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, CheckpointError, resumable
 from adhoc_torchrl.experiment.signals import Terminated
 from adhoc_torchrl.experiment.config import (
-    CONFIG_PACKAGE, ConfigError, check_command_line, check_group_overrides, group_options, quote_group_values, validate,
+    CONFIG_PACKAGE, ConfigError, check_command_line, check_group_overrides, group_options, quote_group_values,
+    torch_threads, validate,
 )
 
 # Nothing here loads torch: a bad config is refused in about a second; the run's own
@@ -68,7 +69,7 @@ def main(cfg: DictConfig) -> None:
         if resumable(cfg, run_dir):
             log.info(f"the run in {run_dir} is complete: nothing to do")
             return
-        log.info(f"run directory: {run_dir}")
+        log.info(f"run directory: {run_dir}; torch threads: {torch_threads(cfg.threads)} (threads={cfg.threads})")
         run(cfg, run_dir, progress=not quiet, announce=lambda evaluation, learns: log.info(describe(cfg, evaluation, learns)))
     except CheckpointError as error:
         sys.exit(f"error: {error}")
@@ -151,3 +152,7 @@ def train() -> None:
         else:
             print("interrupted before the run started", file=sys.stderr)
         sys.exit(130)
+
+
+if __name__ == "__main__":
+    train()

@@ -1,7 +1,7 @@
 """Settings as dataclasses: each setting's default, kind and check written once.
 
 A settings class is a dataclass whose fields are declared with ``integer``,
-``number``, ``flag``, ``choice``, ``integers`` or ``text``; building one checks
+``number``, ``flag``, ``choice``, ``integers``, ``text`` or ``integer_or``; building one checks
 every field and raises a one-line ``ValueError`` naming the field, the value
 and what is allowed. The run's config (``experiment/config.py``) is assembled
 from these classes and registered with Hydra, so the defaults Hydra shows are
@@ -17,7 +17,7 @@ from typing import Any, Sequence
 class Check:
     """What one setting accepts."""
 
-    kind: str  # integer | number | flag | choice | integers | text
+    kind: str  # integer | number | flag | choice | integers | text | integer_or (an integer or one of choices)
     low: float | None = None
     high: float | None = None
     low_open: bool = False  # the bound itself is refused
@@ -36,9 +36,10 @@ class Check:
             items = value if isinstance(value, (list, tuple)) else None
             bad = items is None or not items or any(not _is_int(v) or v < self.low for v in items)
             return f"must be a non-empty list of integers >= {_show(self.low)}" if bad else None
-        if self.kind == "integer":
-            inside = _is_int(value) and self._inside(value)
-            return None if inside else f"must be an integer{self._range(lie='')}"
+        if self.kind in ("integer", "integer_or"):
+            inside = (_is_int(value) and self._inside(value)) or (self.kind == "integer_or" and value in self.choices)
+            alternatives = "".join(f" or {word}" for word in self.choices)
+            return None if inside else f"must be an integer{self._range(lie='')}{alternatives}"
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return "must be a number"
         return None if self._inside(value) else f"must{self._range(lie=' lie', be=' be')}"
@@ -79,6 +80,11 @@ def _setting(default: Any, check: Check) -> Any:
 
 def integer(default: int, minimum: int | None = None, maximum: int | None = None) -> Any:
     return _setting(default, Check("integer", low=minimum, high=maximum))
+
+
+def integer_or(default: int | str, words: Sequence[str], minimum: int | None = None) -> Any:
+    """An integer, or one of ``words`` (e.g. ``"auto"``)."""
+    return _setting(default, Check("integer_or", low=minimum, choices=tuple(words)))
 
 
 def number(default: float, low: float | None = None, high: float | None = None, *, low_open: bool = False,

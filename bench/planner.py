@@ -11,10 +11,14 @@ teammate model, trained for 10 epochs on 200 random-play episodes of up to
 - ``b100/1``: 100 states in one search, one tree each, amortised per decision;
 - ``b100``: 100 states as ``MCTSPolicy`` searches them (``parallel_batch // 100``
   trees each), amortised;
+- the learned simulator twice: ``learned fp32`` (the networks as trained:
+  the settings of the release before ``planner.precision``) and ``learned bf16``
+  (the planner's bfloat16 copies, ``planner.precision=bf16``), same models,
+  same states;
 - ``floor``: the simulated steps of the ``b100`` search, timed at the most
-  efficient batch size as the learned models' forward passes alone (teammate,
-  world and capture networks with their input features, no sampling) for the
-  learned simulator, as bare simulator calls for the true one;
+  efficient batch size as the learned models' fp32 forward passes alone
+  (teammate, world and capture networks with their input features, no
+  sampling) for the learned simulator, as bare simulator calls for the true one;
 - ``agree``: how often a configuration picks the same root action as an
   independent one-tree search, next to how often two one-tree searches with
   different seeds agree (the noise level): decision quality of root parallelism.
@@ -34,6 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from sequential_uct import sequential_uct  # noqa: E402
 
 from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner  # noqa: E402
+from adhoc_torchrl.learning.precision import planner_models  # noqa: E402
 from play import random_play  # noqa: E402
 from adhoc_torchrl.planning.policy import MCTSPolicy, PlannerConfig  # noqa: E402
 from adhoc_torchrl.planning.search import uct_search  # noqa: E402
@@ -96,13 +101,15 @@ def per_state_floor(simulator, size: int, models=None, batches=(256, 1024, 4096,
 
 
 def learned(size: int):
-    """The ``mcts`` agent's simulator, its models fitted (10 epochs over 200 random-play
-    episodes of up to 100 steps, about the protocol's data) so that their capture head
-    fires and their outcomes spread like a trained agent's, not like noise."""
+    """The ``mcts`` agent's simulator in fp32 and in bf16, its models fitted (10 epochs
+    over 200 random-play episodes of up to 100 steps, about the protocol's data) so that
+    their capture head fires and their outcomes spread like a trained agent's, not like
+    noise."""
     learner = OnlineLearner(size, LearnerConfig(world_model="categorical", epochs=10), seed=0)
     learner.observe(random_play("greedy", size, episodes=200, seed=0, max_steps=100))
     models = (learner.world_model, learner.teammate_model)
-    return learned_simulator(*models), models
+    return [(f"learned {precision}", learned_simulator(*planner_models(precision, *models)), models)
+            for precision in ("fp32", "bf16")]
 
 
 def bench(name: str, simulator, models, size: int, states: torch.Tensor, config: SearchConfig, args) -> dict:
@@ -116,7 +123,7 @@ def bench(name: str, simulator, models, size: int, states: torch.Tensor, config:
     row["oracle"] = 1e3 * seconds(
         lambda: [sequential_uct(simulator, s, config.playouts, config.depth, config.c, config.width, og)
                  for s in states[: args.oracle_states]]
-    ) / args.oracle_states
+    ) / args.oracle_states if args.oracle_states else float("nan")
     row["b1"] = 1e3 * seconds(
         lambda: [uct_search(simulator, s[None], config, g(3), trees=trees_b1) for s in states[: args.b1_states]]
     ) / args.b1_states
@@ -145,7 +152,7 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+")
     parser.add_argument("--playouts", type=int)
     parser.add_argument("--depth", type=int, default=10)
-    parser.add_argument("--oracle-states", type=int, default=6, help="states the sequential oracle times")
+    parser.add_argument("--oracle-states", type=int, default=6, help="states the sequential oracle times (0: skip it)")
     parser.add_argument("--b1-states", type=int, default=10, help="states timed one at a time")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (training runs use 1)")
     args = parser.parse_args()
@@ -158,17 +165,24 @@ def main() -> None:
           f"(MCTSPolicy's root parallelism: {MCTSPolicy(None, config).trees_for(1)} "
           "trees sharing the playouts); b100 as parallel_batch // 100 trees per state", flush=True)
 
-    header = None
+    header, summary = None, []
     for size in sizes:
         states = greedy_play_states(100, size, seed=size)
-        for name, simulator, models in (("true", plastic_simulator(greedy, size), None), ("learned", *learned(size))):
+        timed = {}
+        for name, simulator, models in [("true", plastic_simulator(greedy, size), None), *learned(size)]:
             row = bench(name, simulator, models, size, states, config, args)
+            timed[name] = row
             if header is None:
                 header = list(row) + ["oracle/b100", "b100/floor"]
                 print(" | ".join(header), flush=True)
             ratios = [row["oracle"] / row["b100"], row["b100"] / row["floor"]]
             cells = [f"{v:.1f}" if isinstance(v, float) else str(v) for v in list(row.values()) + ratios]
             print(" | ".join(cells), flush=True)
+        summary.append((size, timed["learned bf16"]["b100"] / timed["learned bf16"]["floor"],
+                        timed["learned fp32"]["b100"] / timed["learned bf16"]["b100"]))
+    for size, to_floor, speedup in summary:
+        print(f"N = {size}: learned bf16 b100 / fp32 floor = {to_floor:.2f}; "
+              f"learned fp32 b100 / bf16 b100 = {speedup:.2f}x", flush=True)
 
 
 if __name__ == "__main__":

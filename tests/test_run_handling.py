@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from adhoc_torchrl.experiment.config import available_cores
 from adhoc_torchrl.experiment.protocol import Experiment, run
 from conftest import compose_config
 
@@ -154,7 +155,7 @@ def test_a_resumed_run_has_one_tensorboard_point_per_tag_and_step(tmp_path, monk
     original = Experiment.evaluate
 
     def interrupted(self, after):
-        if after == 3:  # Ctrl-C during the last evaluation: episode 3 is logged, not checkpointed
+        if after == 3:  # Ctrl-C as the last evaluation begins: episode 3 is logged and checkpointed
             raise KeyboardInterrupt
         return original(self, after)
 
@@ -168,11 +169,42 @@ def test_a_resumed_run_has_one_tensorboard_point_per_tag_and_step(tmp_path, monk
     assert all(len(steps) == len(set(steps)) for steps in points.values()), points
 
 
+def test_an_evaluation_interrupted_half_way_resumes_where_it_stood(tmp_path, monkeypatch):
+    from adhoc_torchrl.planning.policy import MCTSPolicy
+
+    overrides = ("agent=mcts", "world='5'", "eval.episodes=6", "planner.playouts=16", "world.max_steps=40",
+                 "train.evaluate_after=[2]", "logger.tensorboard=false")
+    searched = MCTSPolicy.forward
+    calls = {"evaluation": 0, "stop_after": None}
+
+    def counted(self, tensordict):  # evaluation searches several worlds at once, training one
+        if tensordict.batch_size[0] > 1:
+            calls["evaluation"] += 1
+            if calls["evaluation"] == calls["stop_after"]:
+                raise KeyboardInterrupt
+        return searched(self, tensordict)
+
+    monkeypatch.setattr(MCTSPolicy, "forward", counted)
+    straight = run(compose_config(*overrides), tmp_path / "straight", progress=False)
+    full = calls["evaluation"]
+    assert full > 6
+    calls.update(evaluation=0, stop_after=full // 2)
+    with pytest.raises(KeyboardInterrupt):
+        run(compose_config(*overrides), tmp_path / "cut", progress=False, snapshot_seconds=0)
+    assert (tmp_path / "cut" / "evaluation.pt").exists()
+    calls.update(evaluation=0, stop_after=None)
+    resumed = run(compose_config(*overrides), tmp_path / "cut", progress=False, snapshot_seconds=0)
+    assert resumed["evaluations"][0]["steps"] == straight["evaluations"][0]["steps"]
+    assert calls["evaluation"] == full - (full // 2 - 1)  # the searches after the snapshot, not all again
+    assert not (tmp_path / "cut" / "evaluation.pt").exists()
+
+
 def test_a_run_says_where_it_is_and_each_score_as_it_comes_and_logs_them(tmp_path):
     result = train("agent=dqn", "eval.episodes=3", "train.evaluate_after=[1,2]", "hydra.run.dir=run", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     lines = result.stdout.strip().splitlines()
-    assert lines[0] == f"run directory: {tmp_path / 'run'}"
+    # a single run's threads=auto is every core this process may use
+    assert lines[0] == f"run directory: {tmp_path / 'run'}; torch threads: {available_cores()} (threads=auto)"
     assert "after 1 training episode:" in lines[1] and "after 2 training episodes:" in lines[2]
     assert "[torchrl]" not in result.stdout and "\x1b" not in result.stdout  # TorchRL's INFO lines stay off
     logged = (tmp_path / "run" / "train.log").read_text()
@@ -255,3 +287,20 @@ def test_ctrl_c_on_a_parallel_sweep_says_how_to_resume_it(tmp_path):
     lines = stderr.strip().splitlines()
     assert process.returncode == 130 and "Traceback" not in stderr and "leaked" not in stderr, stderr
     assert len(lines) <= 3 and "resume the sweep with the same command and the same hydra.sweep.dir" in lines[-1]
+
+
+def test_threads_auto_shares_the_cores_among_the_jobs_a_parallel_sweep_runs(tmp_path):
+    result = train("-m", "hydra/launcher=parallel", "hydra.launcher.n_jobs=2", "agent=handcoded,random",
+                   "eval.episodes=2", "hydra.sweep.dir=sweep", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    logs = [log.read_text() for log in sorted((tmp_path / "sweep").glob("*/train.log"))]
+    assert len(logs) == 2
+    assert all(f"torch threads: {max(1, available_cores() // 2)} (threads=auto)" in log for log in logs)
+
+
+def test_the_thread_count_changes_no_number(tmp_path):
+    overrides = ("agent=mcts", "world='5'", "eval.episodes=8", "planner.playouts=32", "world.max_steps=40",
+                 "train.evaluate_after=[2]", "logger.tensorboard=false")
+    one, two = (run(compose_config(*overrides, f"threads={n}"), tmp_path / str(n), progress=False) for n in (1, 2))
+    assert one["evaluations"][0]["steps"] == two["evaluations"][0]["steps"]
+    torch.set_num_threads(1)

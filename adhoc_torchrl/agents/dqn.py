@@ -1,6 +1,6 @@
 """The model-free baseline of thesis §5.3: Deep Q-Networks, built from TorchRL's own parts.
 
-Predator 0's observation is its row of ``predator_features`` (signed toroidal
+Predator 0's observation is its own view, ``features.own_features`` (signed toroidal
 offsets to the prey and to its three teammates, nearest first), divided by
 half the world size so it lies in [-1, 1]. It knows nothing of the team or
 the task beyond the reward.
@@ -38,7 +38,7 @@ from torchrl.objectives.utils import ValueEstimators
 
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.learning.buffer import rollout_transitions
-from adhoc_torchrl.learning.features import TEAMMATE_FEATURES, predator_features
+from adhoc_torchrl.learning.features import TEAMMATE_FEATURES, own_features
 from adhoc_torchrl.envs.torus import NUM_MOVES
 from adhoc_torchrl.seeding import stream
 from adhoc_torchrl.agents.config import DQNConfig
@@ -56,7 +56,7 @@ class Observation(nn.Module):
         self.scale = float(max(self.size // 2, 1))
 
     def forward(self, positions: torch.Tensor) -> torch.Tensor:
-        return predator_features(positions, self.size)[..., 0, :] / self.scale
+        return own_features(positions, self.size) / self.scale
 
 
 class Acting(TensorDictModuleBase):

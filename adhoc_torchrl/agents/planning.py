@@ -14,11 +14,11 @@ from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.learning.buffer import rollout_transitions
 from adhoc_torchrl.learning.config import LearnerConfig
 from adhoc_torchrl.learning.learner import OnlineLearner
+from adhoc_torchrl.learning.precision import planner_models
 from adhoc_torchrl.planning.policy import MCTSPolicy
-from adhoc_torchrl.planning.types import PlannerConfig
-from adhoc_torchrl.seeding import stream
 from adhoc_torchrl.planning.simulators import learned_simulator, plastic_nn_simulator, plastic_simulator, team_rollout
-from adhoc_torchrl.planning.types import RolloutPolicy, Simulator
+from adhoc_torchrl.planning.types import PlannerConfig, RolloutPolicy, Simulator
+from adhoc_torchrl.seeding import stream
 
 
 class LearningAgent(AdHocAgent):
@@ -59,13 +59,15 @@ def build_plastic(cfg, env: AdHocEnv) -> AdHocAgent:
 def _learning_planner(cfg, env: AdHocEnv, simulator_of) -> LearningAgent:
     generator = stream(cfg.seed, "agent", env.device)
     learner = OnlineLearner(env.size, LearnerConfig.from_section(cfg.learner, "learner"), seed=int(cfg.seed))
-    policy = planner(cfg, simulator_of(learner), generator, learner.teammate_model.sample_as_team)
+    # the search runs the learner's models, or copies of them in planner.precision
+    world, teammates = planner_models(cfg.planner.precision, learner.world_model, learner.teammate_model)
+    policy = planner(cfg, simulator_of(world, teammates), generator, teammates.sample_as_team)
     return LearningAgent(policy, generator, learner, float(cfg.train.epsilon))
 
 
 def build_plastic_nn(cfg, env: AdHocEnv) -> LearningAgent:
-    return _learning_planner(cfg, env, lambda l: plastic_nn_simulator(l.teammate_model, env.size, env.prey_can_stay))
+    return _learning_planner(cfg, env, lambda world, teammates: plastic_nn_simulator(teammates, env.size, env.prey_can_stay))
 
 
 def build_mcts(cfg, env: AdHocEnv) -> LearningAgent:
-    return _learning_planner(cfg, env, lambda l: learned_simulator(l.world_model, l.teammate_model))
+    return _learning_planner(cfg, env, learned_simulator)

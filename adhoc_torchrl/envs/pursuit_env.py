@@ -73,7 +73,8 @@ class PursuitEnv(EnvBase):
         self.rng.manual_seed(int(seed))
 
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
-        """Fresh random starts; ``set_state=True`` starts from the given ``positions``.
+        """Fresh random starts; ``set_state=True`` starts from the given ``positions``
+        (and ``step_count``, if given: an episode carried on where it was left).
 
         Under a partial reset (``"_reset"`` in ``tensordict``) only the flagged
         worlds get new starts; the others keep the state they were handed.
@@ -88,6 +89,8 @@ class PursuitEnv(EnvBase):
         else:
             positions = sample_start_positions(batch_size[0], self.size, self.rng, self.device)
         step_count = torch.zeros((*batch_size, 1), dtype=torch.long, device=self.device)
+        if kwargs.get("set_state") and given is not None and partial is None and "step_count" in tensordict.keys():
+            step_count = tensordict.get("step_count").to(self.device, torch.long).reshape(step_count.shape)
         if partial is not None and given is not None:
             keep = ~partial.view(-1)
             positions = torch.where(keep.view(-1, 1, 1), given.to(self.device), positions)

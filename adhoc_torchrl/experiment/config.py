@@ -12,6 +12,7 @@ stores their defaults in Hydra's ConfigStore, where ``conf/`` picks them up;
 """
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import MISSING, dataclass, fields
 
@@ -24,7 +25,7 @@ from adhoc_torchrl.experiment.checkpoint import flat_config
 from adhoc_torchrl.learning.config import LearnerConfig
 from adhoc_torchrl.planning.types import PlannerConfig
 from adhoc_torchrl.seeding import MAX_SEED
-from adhoc_torchrl.settings import Settings, flag, integer, integers, number, text
+from adhoc_torchrl.settings import Settings, flag, integer, integer_or, integers, number, text
 
 CONFIG_PACKAGE = "pkg://adhoc_torchrl.conf"  # conf/ at the repository's top, packaged as adhoc_torchrl.conf
 
@@ -117,7 +118,7 @@ class RunConfig(Settings):
 
     seed: int = integer(0, minimum=0, maximum=MAX_SEED)  # training streams (env, agent, models); evaluation starts do not depend on it
     device: str = text("cpu")  # cpu or cuda[:index]
-    threads: int = integer(1, minimum=1)  # torch CPU threads per run; sweeps run jobs side by side
+    threads: int | str = integer_or("auto", ["auto"], minimum=1)  # torch CPU threads; auto: this process's cores, shared by the jobs a launcher runs side by side
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -131,6 +132,33 @@ class RunConfig(Settings):
                 visible = torch.cuda.device_count()
                 raise ValueError(f"device={self.device} is not available: this torch {torch.__version__} sees {visible} CUDA "
                                  f"device{'s' if visible != 1 else ''}; use device=cpu, or see the README's GPU set-up")
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its affinity where the OS says)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def jobs_side_by_side() -> int:
+    """How many jobs of this sweep run at once on this machine's cores: the joblib
+    launcher's ``n_jobs`` (-1: one per core), else 1 (a single run, Hydra's
+    sequential sweep, or a Slurm job, whose allocation is the process's cores)."""
+    from hydra.core.hydra_config import HydraConfig
+
+    if not HydraConfig.initialized():
+        return 1
+    n_jobs = HydraConfig.get().launcher.get("n_jobs")
+    if n_jobs is None:
+        return 1
+    return available_cores() if int(n_jobs) < 1 else int(n_jobs)
+
+
+def torch_threads(threads: int | str) -> int:
+    """The ``threads`` setting as a count: ``auto`` is the cores this process may use
+    divided among the jobs running side by side (at least 1)."""
+    if threads != "auto":
+        return int(threads)
+    return max(1, available_cores() // jobs_side_by_side())
 
 
 SECTIONS: dict[str, type[Settings]] = {

@@ -20,11 +20,26 @@ def evaluation_start_states(count: int, size: int, seed: int) -> torch.Tensor:
     return sample_start_positions(count, check_size(size), generator)
 
 
+@dataclass
+class Unfinished:
+    """An evaluation part-way: where every world is and which episodes have ended."""
+
+    positions: torch.Tensor  # [E, 5, 2]
+    step_count: torch.Tensor  # [E, 1] long
+    running: torch.Tensor  # [E] bool
+    steps: torch.Tensor  # [E] long, the length of each ended episode (max_steps while running)
+
+    def state_dict(self) -> dict:
+        return {name: getattr(self, name).cpu() for name in ("positions", "step_count", "running", "steps")}
+
+
 def play_episodes(
     env: PursuitEnv,
     policy: TensorDictModuleBase,
     start_positions: torch.Tensor,
     on_step: Callable[[int], None] | None = None,
+    resume: Unfinished | None = None,
+    on_progress: Callable[[Unfinished], None] | None = None,
 ) -> torch.Tensor:
     """Play one episode per start state, all at once, until each ends.
 
@@ -32,15 +47,24 @@ def play_episodes(
     each episode lasted ([E] long); a capped episode lasts ``env.max_steps``.
     Only the worlds still running are handed to the policy (a planner's time goes
     where it counts); finished worlds step on unobserved. ``on_step`` is told
-    after every step how many episodes have ended so far (a progress bar).
+    after every step how many episodes have ended so far (a progress bar);
+    ``on_progress`` is handed the evaluation as it stands after every step, and
+    ``resume`` carries on from such a state (with the random streams of that
+    moment restored by the caller, the episodes end as they would have).
     """
     count = start_positions.shape[0]
+    if resume is None:
+        resume = Unfinished(
+            positions=start_positions,
+            step_count=torch.zeros((count, 1), dtype=torch.long),
+            running=torch.ones(count, dtype=torch.bool),
+            steps=torch.full((count,), env.max_steps, dtype=torch.long),
+        )
     td = env.reset(
-        TensorDict(positions=start_positions.to(env.device), batch_size=[count], device=env.device),
+        TensorDict(positions=resume.positions, step_count=resume.step_count, batch_size=[count]).to(env.device),
         set_state=True,
     )
-    steps = torch.full((count,), env.max_steps, dtype=torch.long, device=env.device)
-    running = torch.ones(count, dtype=torch.bool, device=env.device)
+    steps, running = resume.steps.to(env.device).clone(), resume.running.to(env.device).clone()
     action = torch.zeros(env.full_action_spec[env.action_key].shape, dtype=torch.long, device=env.device)
     while running.any():
         action[running] = policy(td[running].exclude("action"))["action"]
@@ -51,6 +75,8 @@ def play_episodes(
         td = env.step_mdp(td)
         if on_step is not None:
             on_step(count - int(running.sum()))
+        if on_progress is not None:
+            on_progress(Unfinished(td["positions"], td["step_count"], running, steps))
     return steps.cpu()
 
 

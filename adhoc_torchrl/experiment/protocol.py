@@ -26,8 +26,8 @@ from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.experiment.checkpoint import (
     CHECKPOINT, RUN_FORMAT, evaluated, flat_config, load_run_checkpoint, save_atomic, schedule, write_json_atomic,
 )
-from adhoc_torchrl.experiment.config import team_options
-from adhoc_torchrl.experiment.evaluation import evaluation_start_states, play_episodes, summarize
+from adhoc_torchrl.experiment.config import team_options, torch_threads
+from adhoc_torchrl.experiment.evaluation import Unfinished, evaluation_start_states, play_episodes, summarize
 from adhoc_torchrl.experiment.signals import sigterm_as_interrupt
 from adhoc_torchrl.seeding import evaluation_seed, stream_seed
 
@@ -44,15 +44,26 @@ def make_env(cfg: DictConfig, batch_size: int) -> AdHocEnv:
     )
 
 
-class Experiment:
-    """One run: ``cfg`` played out in ``run_dir``."""
+PROGRESS = "progress.json"  # how far the run is, rewritten at every checkpoint
+UNFINISHED_EVALUATION = "evaluation.pt"  # an evaluation part-way, kept every SNAPSHOT_SECONDS
+SNAPSHOT_SECONDS = 60.0
 
-    def __init__(self, cfg: DictConfig, run_dir: Path, progress: bool | None = None):
+
+class Experiment:
+    """One run: ``cfg`` played out in ``run_dir``.
+
+    An evaluation in progress is saved every ``snapshot_seconds`` (the worlds, the
+    ended episodes, the random streams), so an interrupted one resumes where it stood.
+    """
+
+    def __init__(self, cfg: DictConfig, run_dir: Path, progress: bool | None = None,
+                 snapshot_seconds: float = SNAPSHOT_SECONDS):
         self.cfg = cfg
+        self.snapshot_seconds = snapshot_seconds
         self.run_dir = run_dir
         self.config = OmegaConf.to_container(cfg, resolve=True)
         self.progress = sys.stderr.isatty() if progress is None else progress
-        torch.set_num_threads(int(cfg.threads))
+        torch.set_num_threads(torch_threads(cfg.threads))
         torch.manual_seed(stream_seed(cfg.seed, "torch_global"))
         self.env = make_env(cfg, 1)
         self.agent: AdHocAgent = make_agent(cfg, self.env)
@@ -86,8 +97,23 @@ class Experiment:
 
     # -- the protocol ------------------------------------------------------------
     def evaluate(self, after_episodes: int) -> dict:
-        self.eval_env.set_seed(evaluation_seed(self.cfg.seed, after_episodes))
-        began = time.perf_counter()
+        """Score the agent on the evaluation start states, carrying on from this
+        checkpoint's unfinished evaluation if the run directory holds one."""
+        path = self.run_dir / UNFINISHED_EVALUATION
+        saved = None
+        if path.exists():
+            try:
+                saved = torch.load(path, weights_only=False)
+            except Exception as error:  # only a snapshot: the evaluation starts over
+                print(f"warning: {path} is unreadable ({type(error).__name__}); the evaluation starts over", file=sys.stderr)
+        if saved is not None and saved.get("after_episodes") == after_episodes:
+            resume, earlier = Unfinished(**saved["unfinished"]), saved["seconds"]
+            self.eval_env.rng.set_state(saved["env_rng"])
+            self.agent.generator.set_state(saved["agent_rng"])
+        else:
+            resume, earlier = None, 0.0
+            self.eval_env.set_seed(evaluation_seed(self.cfg.seed, after_episodes))
+        began = last_saved = time.perf_counter()
         bar = tqdm(total=self.cfg.world.max_steps, disable=not self.progress, desc=f"evaluation after {after_episodes}",
                    unit="step", leave=False)
 
@@ -95,9 +121,19 @@ class Experiment:
             bar.update(1)
             bar.set_postfix(episodes=f"{ended}/{self.cfg.eval.episodes} ended", refresh=False)
 
-        steps = play_episodes(self.eval_env, self.agent.policy, self.starts, advance)
+        def keep(unfinished: Unfinished) -> None:
+            nonlocal last_saved
+            if time.perf_counter() - last_saved >= self.snapshot_seconds:
+                save_atomic(path, {
+                    "after_episodes": after_episodes, "unfinished": unfinished.state_dict(),
+                    "seconds": earlier + time.perf_counter() - began,
+                    "env_rng": self.eval_env.rng.get_state(), "agent_rng": self.agent.generator.get_state(),
+                })
+                last_saved = time.perf_counter()
+
+        steps = play_episodes(self.eval_env, self.agent.policy, self.starts, advance, resume, keep)
         bar.close()
-        seconds = time.perf_counter() - began
+        seconds = earlier + time.perf_counter() - began
         score = summarize(steps, self.cfg.world.max_steps, self.cfg.eval.confidence)
         if self.logger is not None:
             scores = {f"eval/{name}": getattr(score, name) for name in ("mean", "low", "high", "capped")}
@@ -127,6 +163,19 @@ class Experiment:
             "evaluations": self.evaluations,
         }
 
+    def _checkpoint(self) -> None:
+        """Save the run, and say how far it is (``progress.json``, for whoever watches);
+        an unfinished evaluation's snapshot goes once its evaluation is in."""
+        save_atomic(self.run_dir / CHECKPOINT, self.state_dict())
+        done = evaluated(self.evaluations)
+        write_json_atomic(self.run_dir / PROGRESS, {
+            "episode": self.episode, "episodes": self.episodes, "evaluated": done, "schedule": self.schedule,
+            "complete": self.complete(), "evaluation_seconds": sum(e["seconds"] for e in self.evaluations[: len(done)]),
+        })
+        unfinished = self.run_dir / UNFINISHED_EVALUATION
+        if unfinished.exists():
+            unfinished.unlink()
+
     def complete(self) -> bool:
         """Whether every checkpoint of the schedule has been evaluated."""
         return evaluated(self.evaluations) == self.schedule
@@ -150,21 +199,26 @@ class Experiment:
                 # Nothing to learn: one evaluation stands for every checkpoint (a longer schedule reuses it).
                 score = self.evaluations[0] if self.evaluations else self.evaluate(0)
                 self.evaluations = [{**score, "after_episodes": c} for c in self.schedule]
-                save_atomic(checkpoint, self.state_dict())
+                self._checkpoint()
                 if announce is not None:
                     announce(score, False)
             bar = tqdm(total=self.episodes, initial=self.episode, disable=not self.progress, desc="training", unit="ep")
-            while self.episode < self.episodes:
+            while True:
+                if self.episode in self.schedule and self.episode not in evaluated(self.evaluations):
+                    # the checkpoint before an evaluation holds the trained agent, so an
+                    # interrupted evaluation resumes from it and its own snapshot
+                    self.evaluations.append(self.evaluate(self.episode))
+                    write_json_atomic(self.run_dir / "results.json", self.results())
+                    self._checkpoint()
+                    if announce is not None:
+                        announce(self.evaluations[-1], True)
+                if self.episode >= self.episodes:
+                    break
                 metrics = self.train_episode()
                 self.episode += 1
                 if self.logger is not None:
                     self.logger.log_metrics(metrics, self.episode)
-                if self.episode in self.schedule:
-                    self.evaluations.append(self.evaluate(self.episode))
-                    write_json_atomic(self.run_dir / "results.json", self.results())
-                    if announce is not None:
-                        announce(self.evaluations[-1], True)
-                save_atomic(checkpoint, self.state_dict())
+                self._checkpoint()
                 bar.update(1)
                 bar.set_postfix(steps=int(metrics["train/steps"]))
             bar.close()
@@ -192,5 +246,6 @@ class ResumableTensorboardLogger(TensorboardLogger):
         return SummaryWriter(log_dir=str(Path(self.log_dir) / self.exp_name), purge_step=self.purge_step)
 
 
-def run(cfg: DictConfig, run_dir: Path, progress: bool | None = None, announce: Callable[[dict, bool], None] | None = None) -> dict:
-    return Experiment(cfg, run_dir, progress).run(announce)
+def run(cfg: DictConfig, run_dir: Path, progress: bool | None = None, announce: Callable[[dict, bool], None] | None = None,
+        snapshot_seconds: float = SNAPSHOT_SECONDS) -> dict:
+    return Experiment(cfg, run_dir, progress, snapshot_seconds).run(announce)

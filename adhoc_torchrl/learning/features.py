@@ -19,8 +19,9 @@ CAPTURE_FEATURES = 2 * NUM_PREDATORS
 DISPLACEMENTS = NUM_MOVES + 1  # up, down, left, right, stay: the rows of torus.DELTAS
 
 
-def predator_features(positions: torch.Tensor, size: int) -> torch.Tensor:
-    """Each predator's view of the state (thesis §5.3.1): [..., 5, 2] -> [..., 4, 8].
+def predator_features(positions: torch.Tensor, size: int, viewers: slice = slice(None)) -> torch.Tensor:
+    """Each predator's view of the state (thesis §5.3.1): [..., 5, 2] -> [..., 4, 8]
+    (or only the rows of ``viewers``, a slice of predators 0..3: -> [..., V, 8]).
 
     Row p holds the signed toroidal offset from predator p to the prey, then to
     the other three predators nearest first (ties: lower index). Nothing in it
@@ -28,19 +29,25 @@ def predator_features(positions: torch.Tensor, size: int) -> torch.Tensor:
     which is what lets one network serve every (homogeneous) teammate.
     """
     predators = positions[..., PREY + 1 :, :]  # [..., 4, 2]
-    to_prey = signed_offset(predators, positions[..., PREY : PREY + 1, :], size)  # [..., 4, 2]
-    to_others = signed_offset(predators.unsqueeze(-2), predators.unsqueeze(-3), size)  # [..., 4 from, 4 to, 2]
-    distance = to_others.abs().sum(-1)  # [..., 4, 4]; |signed offset| is the axis distance
-    own = torch.eye(NUM_PREDATORS, dtype=torch.bool, device=positions.device)
+    seen = predators[..., viewers, :]  # [..., V, 2]
+    to_prey = signed_offset(seen, positions[..., PREY : PREY + 1, :], size)  # [..., V, 2]
+    to_others = signed_offset(seen.unsqueeze(-2), predators.unsqueeze(-3), size)  # [..., V from, 4 to, 2]
+    distance = to_others.abs().sum(-1)  # [..., V, 4]; |signed offset| is the axis distance
+    own = torch.eye(NUM_PREDATORS, dtype=torch.bool, device=positions.device)[viewers]  # [V, 4]
     distance = distance.masked_fill(own, 4 * size)  # oneself sorts last and is cut off
-    order = distance.sort(dim=-1, stable=True).indices[..., : NUM_PREDATORS - 1]  # [..., 4, 3]
-    nearest = torch.gather(to_others, -2, order.unsqueeze(-1).expand(*order.shape, 2))  # [..., 4, 3, 2]
+    order = distance.sort(dim=-1, stable=True).indices[..., : NUM_PREDATORS - 1]  # [..., V, 3]
+    nearest = torch.gather(to_others, -2, order.unsqueeze(-1).expand(*order.shape, 2))  # [..., V, 3, 2]
     return torch.cat((to_prey, nearest.flatten(-2)), dim=-1).float()
 
 
 def teammate_features(positions: torch.Tensor, size: int) -> torch.Tensor:
     """The views of teammates 1..3 (predators 1..3): [..., 5, 2] -> [..., 3, 8]."""
-    return predator_features(positions, size)[..., 1:, :]
+    return predator_features(positions, size, slice(1, None))
+
+
+def own_features(positions: torch.Tensor, size: int) -> torch.Tensor:
+    """Predator 0's view: [..., 5, 2] -> [..., 8]."""
+    return predator_features(positions, size, slice(0, 1)).squeeze(-2)
 
 
 def state_features(positions: torch.Tensor) -> torch.Tensor:

@@ -31,7 +31,7 @@ from adhoc_torchrl.learning.features import (
     TEAMMATE_FEATURES,
     capture_features,
     joint_action_one_hot,
-    predator_features,
+    own_features,
     state_features,
     teammate_features,
 )
@@ -143,7 +143,7 @@ class TeammateModel(TensorDictModuleBase):
         """[B, 5, 2] -> [B, 4]: how the (homogeneous) teammates would act in predator 0's
         place: the same network on predator 0's own view."""
         _check_state(positions)
-        return softmax(self.net(predator_features(positions, self.size)[..., 0, :]))
+        return softmax(self.net(own_features(positions, self.size)))
 
     @torch.no_grad()
     def sample_as_team(self, positions: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:

@@ -50,16 +50,18 @@ class SearchConfig(Settings):
 
 
 ROLLOUTS = ("random", "team")
+PRECISIONS = ("fp32", "bf16")  # learning/precision.py's PRECISIONS, by name
 
 
 @dataclass(frozen=True)
 class PlannerConfig(SearchConfig):
     """The ``planner`` section (``MCTSPolicy``'s settings): the search's own, the rollout
-    moves, root parallelism."""
+    moves, root parallelism, the precision of the learned networks it runs."""
 
     rollout: str = choice("random", ROLLOUTS)  # random (the thesis) or team: predator 0 moves as the agent thinks the team would
     parallel_batch: int = integer(1024, minimum=1)  # root parallelism: trees per state = parallel_batch // states searched
     min_tree_playouts: int = integer(8, minimum=1)  # ... but no tree with fewer playouts than this
+    precision: str = choice("bf16", PRECISIONS)  # the learned networks in the search (mcts, plastic_nn); training stays fp32
 
 
 @dataclass
