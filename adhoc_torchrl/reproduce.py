@@ -81,7 +81,11 @@ class Job:
             return 0.0
         if progress["complete"]:
             return 1.0
-        evaluated = len(progress["evaluated"]) / max(len(progress["schedule"]), 1)
+        evaluated = len(progress["evaluated"])
+        under_way = progress.get("evaluating")
+        if under_way:  # half by the episodes ended, half by the steps played
+            evaluated += 0.5 * (under_way["ended"] / under_way["episodes"] + under_way["step"] / under_way["max_steps"])
+        evaluated /= max(len(progress["schedule"]), 1)
         trained = progress["episode"] / max(progress["episodes"], 1)
         return TRAINING_SHARE * trained + (1 - TRAINING_SHARE) * evaluated
 
@@ -120,6 +124,15 @@ class Sessions:
         return sum(s["seconds"] for s in self.state["sessions"])
 
 
+def where(progress: dict) -> str:
+    """A running job's place: its episode and evaluations, or the evaluation under way."""
+    under_way = progress.get("evaluating")
+    if under_way:
+        return (f"evaluating after {under_way['after_episodes']}: step {under_way['step']}, "
+                f"{under_way['ended']}/{under_way['episodes']} episodes ended")
+    return f"episode {progress['episode']}/{progress['episodes']}, evaluated {len(progress['evaluated'])}/{len(progress['schedule'])}"
+
+
 def clock(seconds: float) -> str:
     minutes = int(round(seconds / 60))
     return f"{minutes // 60}:{minutes % 60:02d}"
@@ -143,8 +156,7 @@ class Monitor:
     def line(self) -> str:
         states = [(j, j.progress(self.runs)) for j in self.jobs]
         complete = [j for j, p in states if j.done_fraction(p) == 1.0]
-        running = [f"{j.name} (episode {p['episode']}/{p['episodes']}, evaluated {len(p['evaluated'])}/{len(p['schedule'])})"
-                   for j, p in states if p is not None and not p["complete"]]
+        running = [f"{j.name} ({where(p)})" for j, p in states if p is not None and not p["complete"]]
         done, elapsed = self.done_work(), time.monotonic() - self.began
         pace = (done - self.done_at_start) / elapsed if elapsed > 0 else 0.0
         left = f"about {clock((self.total - done) / pace)} left" if pace > 0 else "time left: estimating"

@@ -31,13 +31,14 @@ hydra:
       Worlds:  5, 10, 20, or world.size=N for any N >= 3
 
       Main settings (python train.py --cfg job prints them all with their defaults):
-        planner.playouts, planner.depth, planner.c, planner.rollout=random|team
+        planner.playouts, planner.depth, planner.c, planner.rollout=random|team, planner.precision=bf16|fp32
         learner.world_model=mse|categorical, learner.epochs, learner.data=buffer|episode
-        train.epsilon, train.evaluate_after=[1,50,200], eval.episodes, seed, device=cpu|cuda, threads
+        train.epsilon, train.evaluate_after=[1,50,200], eval.episodes, seed, device=cpu|cuda, threads=auto|N
         world.max_steps, world.prey_can_stay
 
       Resume: the same command with hydra.run.dir=<run dir> (or the same hydra.sweep.dir=<dir>).
       Report: python -m adhoc_torchrl.experiment.report <multirun dir> [--out DIR]
+      The thesis's whole table, resumable, with its report: python -m adhoc_torchrl.reproduce [--jobs 2]
   job_logging:            # the run's lines on the console as they are, and with a time in <run dir>/train.log
     version: 1
     formatters:

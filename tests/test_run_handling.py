@@ -304,3 +304,27 @@ def test_the_thread_count_changes_no_number(tmp_path):
     one, two = (run(compose_config(*overrides, f"threads={n}"), tmp_path / str(n), progress=False) for n in (1, 2))
     assert one["evaluations"][0]["steps"] == two["evaluations"][0]["steps"]
     torch.set_num_threads(1)
+
+
+def test_progress_json_says_how_far_the_run_and_its_evaluation_are(tmp_path, monkeypatch):
+    import json
+
+    from adhoc_torchrl.experiment import protocol
+
+    monkeypatch.setattr(protocol, "PROGRESS_SECONDS", 0.0)
+    told = []
+    original = Experiment._progress
+
+    def recorded(self, evaluating=None):
+        original(self, evaluating)
+        told.append(json.loads((self.run_dir / "progress.json").read_text()))
+
+    monkeypatch.setattr(Experiment, "_progress", recorded)
+    run(compose_config("agent=random", "world='5'", "eval.episodes=6", "train.evaluate_after=[1,2]",
+                       "logger.tensorboard=false"), tmp_path, progress=False)
+    under_way = [t["evaluating"] for t in told if t["evaluating"]]
+    assert under_way and [u["step"] for u in under_way] == list(range(1, len(under_way) + 1))
+    assert all(0 <= u["ended"] <= 6 and u["episodes"] == 6 and u["after_episodes"] == 0 for u in under_way)
+    assert under_way[-1]["ended"] == 6  # the last step of the evaluation ends the last episode
+    assert told[-1] == {"episode": 0, "episodes": 0, "evaluated": [1, 2], "schedule": [1, 2], "complete": True,
+                        "evaluating": None}

@@ -47,6 +47,7 @@ def make_env(cfg: DictConfig, batch_size: int) -> AdHocEnv:
 PROGRESS = "progress.json"  # how far the run is, rewritten at every checkpoint
 UNFINISHED_EVALUATION = "evaluation.pt"  # an evaluation part-way, kept every SNAPSHOT_SECONDS
 SNAPSHOT_SECONDS = 60.0
+PROGRESS_SECONDS = 10.0  # how often an evaluation under way updates progress.json
 
 
 class Experiment:
@@ -113,7 +114,7 @@ class Experiment:
         else:
             resume, earlier = None, 0.0
             self.eval_env.set_seed(evaluation_seed(self.cfg.seed, after_episodes))
-        began = last_saved = time.perf_counter()
+        began = last_saved = last_told = time.perf_counter()
         bar = tqdm(total=self.cfg.world.max_steps, disable=not self.progress, desc=f"evaluation after {after_episodes}",
                    unit="step", leave=False)
 
@@ -122,7 +123,12 @@ class Experiment:
             bar.set_postfix(episodes=f"{ended}/{self.cfg.eval.episodes} ended", refresh=False)
 
         def keep(unfinished: Unfinished) -> None:
-            nonlocal last_saved
+            nonlocal last_saved, last_told
+            if time.perf_counter() - last_told >= PROGRESS_SECONDS:
+                self._progress({"after_episodes": after_episodes, "step": int(unfinished.step_count.max()),
+                                "max_steps": self.cfg.world.max_steps, "episodes": self.cfg.eval.episodes,
+                                "ended": int((~unfinished.running).sum())})
+                last_told = time.perf_counter()
             if time.perf_counter() - last_saved >= self.snapshot_seconds:
                 save_atomic(path, {
                     "after_episodes": after_episodes, "unfinished": unfinished.state_dict(),
@@ -164,17 +170,21 @@ class Experiment:
         }
 
     def _checkpoint(self) -> None:
-        """Save the run, and say how far it is (``progress.json``, for whoever watches);
-        an unfinished evaluation's snapshot goes once its evaluation is in."""
+        """Save the run and say how far it is; an unfinished evaluation's snapshot goes
+        once its evaluation is in."""
         save_atomic(self.run_dir / CHECKPOINT, self.state_dict())
-        done = evaluated(self.evaluations)
-        write_json_atomic(self.run_dir / PROGRESS, {
-            "episode": self.episode, "episodes": self.episodes, "evaluated": done, "schedule": self.schedule,
-            "complete": self.complete(), "evaluation_seconds": sum(e["seconds"] for e in self.evaluations[: len(done)]),
-        })
+        self._progress()
         unfinished = self.run_dir / UNFINISHED_EVALUATION
         if unfinished.exists():
             unfinished.unlink()
+
+    def _progress(self, evaluating: dict | None = None) -> None:
+        """``progress.json``, for whoever watches the run: episodes trained, checkpoints
+        evaluated, and how far the evaluation under way is."""
+        write_json_atomic(self.run_dir / PROGRESS, {
+            "episode": self.episode, "episodes": self.episodes, "evaluated": evaluated(self.evaluations),
+            "schedule": self.schedule, "complete": self.complete(), "evaluating": evaluating,
+        })
 
     def complete(self) -> bool:
         """Whether every checkpoint of the schedule has been evaluated."""
