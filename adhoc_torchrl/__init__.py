@@ -15,10 +15,10 @@ _EXPORTS = {
     "PlannerConfig": "adhoc_torchrl.planning.types",
     "PursuitEnv": "adhoc_torchrl.envs.pursuit_env",
     "SearchConfig": "adhoc_torchrl.planning.types",
-    "TEAMS": "adhoc_torchrl.envs.teams",
+    "TEAMS": "adhoc_torchrl.envs.registry",
     "TeammateModel": "adhoc_torchrl.learning.models",
     "WorldModel": "adhoc_torchrl.learning.models",
-    "make_team": "adhoc_torchrl.envs.teams",
+    "make_team": "adhoc_torchrl.envs.registry",
     "uct_search": "adhoc_torchrl.planning.search",
 }
 __all__ = sorted(_EXPORTS)

@@ -4,9 +4,9 @@
 
 "env" steps the TorchRL env (``env.step`` and ``step_mdp`` with random joint
 actions); "rules" is ``world.transition`` alone, the batched rules without
-TorchRL's step bookkeeping (what the planner's true simulator calls); "greedy"
-and "aware" are the all-hand-coded team: the team policy for all four
-predators plus the env step. Rates are world-steps per second; ratios divide by
+TorchRL's step bookkeeping (what the planner's true simulator calls); "greedy",
+"aware", "probabilistic" and "greedy_probabilistic" are the all-hand-coded
+teams: the team policy for all four predators plus the env step. Rates are world-steps per second; ratios divide by
 the reference's rate for the same size and team, measured in this run (the
 reference's plain step for "env" and "rules").
 """
@@ -23,7 +23,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import reference as ref  # noqa: E402
 
-from adhoc_torchrl.envs.teams import TEAMS  # noqa: E402
+from adhoc_torchrl.envs.registry import TEAMS  # noqa: E402
 from adhoc_torchrl.envs.pursuit_env import PursuitEnv  # noqa: E402
 from adhoc_torchrl.envs.rules import transition  # noqa: E402
 
@@ -83,14 +83,14 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)  # small tensors: a second thread costs more in sync than it gives
 
-    kinds = ["env", "rules", "greedy", "aware"]
+    kinds = ["env", "rules", *TEAMS]
     print("aware's x ref compares two algorithms as well as batching: the batched team reads the thesis "
           "path search from its table, the reference runs the thesis's A* for every predator")
     header = f"{'N':>3} {'B':>5} | " + " | ".join(f"{k:>6} steps/s  x ref" for k in kinds)
     print(header)
     print("-" * len(header))
     for size in args.sizes:
-        base = {k: reference_rate(size, k if k in TEAMS else None, args.seconds) for k in ("env", "greedy", "aware")}
+        base = {k: reference_rate(size, k if k in TEAMS else None, args.seconds) for k in ("env", *TEAMS)}
         base["rules"] = base["env"]
         print(f"{size:>3} {'ref':>5} | " + " | ".join(f"{base[k]:>14,.0f}  {1.0:>5.1f}" for k in kinds))
         for batch in args.batches:

@@ -26,7 +26,7 @@ import reference as ref  # noqa: E402
 
 from adhoc_torchrl.experiment.config import compose_config, team_options  # noqa: E402
 from adhoc_torchrl.experiment.protocol import Experiment  # noqa: E402
-from adhoc_torchrl.envs.teams import make_team  # noqa: E402
+from adhoc_torchrl.envs.registry import make_team  # noqa: E402
 from adhoc_torchrl.envs.rules import captured, sample_start_positions, transition  # noqa: E402
 
 

@@ -27,7 +27,9 @@ hydra:
       Agents:  mcts (UCT over learned world and teammate models, the thesis's agent), plastic (UCT
                over the true rules and team), plastic_nn (true rules, learned teammate model),
                dqn (TorchRL's DQN), handcoded (the team's own rule: the all-hand-coded team), random
-      Teams:   greedy, aware; options team.cell_order, team.held_destination, team.path (aware)
+      Teams:   greedy, aware, probabilistic, greedy_probabilistic, mixed (team.members=[A,B,C]: one rule
+               per teammate); options team.epsilon (any team), team.cell_order, team.held_destination,
+               team.path (aware)
       Worlds:  5, 10, 20, or world.size=N for any N >= 3
 
       Main settings (python train.py --cfg job prints them all with their defaults):

@@ -1,10 +1,12 @@
-"""Episodes of a uniformly random ad hoc agent: data for the model tests and benchmarks."""
+"""Play for the tests and benchmarks: episodes of a uniformly random ad hoc agent (data for
+the models), and the states a team visits (where its rule is put to the test)."""
 from __future__ import annotations
 
 import torch
 from tensordict import TensorDictBase
 
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
+from adhoc_torchrl.envs.rules import sample_start_positions, transition
 from adhoc_torchrl.envs.torus import NUM_MOVES
 
 
@@ -23,3 +25,14 @@ def random_play(
         return tensordict.set("action", torch.randint(NUM_MOVES, tensordict.batch_size, generator=generator))
 
     return env.rollout(max_steps, policy, break_when_any_done=False)
+
+
+def team_states(team, size: int, generator: torch.Generator, batch: int = 300, steps: int = 12) -> torch.Tensor:
+    """Random starts plus the states ``team`` itself then visits ([batch * (steps + 1), 5, 2]):
+    those crowd the prey, where blocked steps, detours and the rules' randomness happen."""
+    positions = sample_start_positions(batch, size, generator)
+    seen = [positions]
+    for _ in range(steps):
+        positions, _ = transition(positions, team(positions, size, generator), size, generator)
+        seen.append(positions)
+    return torch.cat(seen)

@@ -8,6 +8,7 @@ Actions: 0 up (y+1), 1 down (y-1), 2 left (x-1), 3 right (x+1), 4 stay.
 from __future__ import annotations
 
 import heapq
+import math
 import random
 from collections import deque
 
@@ -214,9 +215,97 @@ def aware_action(state, i, n, rng, dest=None, cell_order=SCAN, held_destination=
 
 def team_actions(team, state, n, rng):
     """All four predators' actions (default options), random where the rule says so."""
+    if team in ("probabilistic", "greedy_probabilistic"):
+        rule = probabilistic_probs if team == "probabilistic" else greedy_probabilistic_probs
+        return [rng.choices(range(4), weights=rule(state, i, n))[0] for i in range(4)]
     dest = aware_destinations(state, n) if team == "aware" else None
     out = []
     for i in range(4):
         a = greedy_action(state, i, n, rng) if team == "greedy" else aware_action(state, i, n, rng, dest)
         out.append(rng.randrange(4) if a is None else a)
     return out
+
+
+def direction(src, dst, n):
+    """The thesis code's first step from src toward dst: x the shorter way if it
+    differs and is not exactly half-way round, else y by the same rule, else None."""
+    for axis, positive, negative in ((0, 3, 2), (1, 0, 1)):
+        forward, backward = (dst[axis] - src[axis]) % n, (src[axis] - dst[axis]) % n
+        if forward < backward:
+            return positive
+        if backward < forward:
+            return negative
+    return None
+
+
+def softmax_negative(values, sharpness=1.0):
+    """exp(-sharpness * v) normalised, the largest term shifted to 1 first."""
+    top = max(-sharpness * v for v in values)
+    weights = [math.exp(-sharpness * v - top) for v in values]
+    return [w / sum(weights) for w in weights]
+
+
+def ring(prey, d, n):
+    """The cells at distance d from the prey, walked as the thesis code walks them."""
+    px, py = prey
+    for i in range(d):
+        yield ((px + i) % n, (py - d + i) % n)
+    for i in range(d):
+        yield ((px + d - i) % n, (py + i) % n)
+    for i in range(d):
+        yield ((px - i) % n, (py + d - i) % n)
+    for i in range(d):
+        yield ((px - d + i) % n, (py - i) % n)
+
+
+def probabilistic_probs(state, i, n, sharpness=1.0):
+    """Predator i's move distribution under probabilistic destinations, [p(up),
+    p(down), p(left), p(right)] (the rule in envs/probabilistic.py's docstring);
+    ``sharpness`` other than 1 is a wrong rule, for the tests' power checks."""
+    me, prey, occupied = state[1 + i], state[0], set(state)
+    reach = min(n // 2, dist(me, prey, n))
+    if reach == 1:
+        probs = [0.0] * 4
+        probs[direction(me, prey, n)] = 1.0
+        return probs
+    probs = [0.0] * 4
+    distances = list(range(1, reach))
+    ring_probs = softmax_negative(distances, sharpness)
+    for d, ring_prob in zip(distances, ring_probs):
+        dests = [(c, direction(me, c, n)) for c in ring(prey, d, n)]
+        dests = [(c, a) for c, a in dests if c not in occupied and a is not None and move(me, a, n) not in occupied]
+        if not dests:
+            continue
+        for (c, a), p in zip(dests, softmax_negative([dist(me, c, n) for c, _ in dests], sharpness)):
+            probs[a] += p * ring_prob
+    if sum(probs) == 0:
+        probs = [float(move(me, a, n) not in occupied) for a in range(4)]
+    return [p / sum(probs) for p in probs]
+
+
+def greedy_probabilistic_probs(state, i, n, factor=2.0, penalty=3):
+    """Predator i's move distribution under greedy-probabilistic, [p(up), p(down),
+    p(left), p(right)], step by step as the pursuit code PLASTIC was measured with
+    computes it; other ``factor`` or ``penalty`` values are wrong rules, for the tests."""
+    me, prey = state[1 + i], state[0]
+    dest, nearest = None, None
+    for a in SCAN:  # right, left, up, down
+        cell = move(prey, a, n)
+        if cell == me:
+            dest = prey
+            break
+        if cell not in state and (nearest is None or dist(cell, me, n) < nearest):
+            dest, nearest = cell, dist(cell, me, n)
+    forward = [(dest[k] - me[k]) % n for k in (0, 1)]
+    backward = [(me[k] - dest[k]) % n for k in (0, 1)]
+    shorter = [min(forward[k], backward[k]) for k in (0, 1)]
+    for a, axis, way in ((3, 0, forward), (2, 0, backward), (0, 1, forward), (1, 1, backward)):
+        if move(me, a, n) in state[1:]:  # a teammate (never the prey) in that cell
+            way[axis] += penalty
+
+    def first(x1, x2, f):  # the probability of x1 under a softmax with factor f
+        return math.exp(f * x1) / (math.exp(f * x1) + math.exp(f * x2))
+
+    along_x = first(shorter[0], shorter[1], factor)
+    right, up = first(forward[0], backward[0], -factor), first(forward[1], backward[1], -factor)
+    return [(1 - along_x) * up, (1 - along_x) * (1 - up), along_x * (1 - right), along_x * right]

@@ -10,7 +10,7 @@ from adhoc_torchrl.experiment.config import ConfigError, validate
 from adhoc_torchrl.agents.dqn import DQNAgent
 from adhoc_torchrl.experiment.evaluation import evaluation_start_states
 from adhoc_torchrl.experiment.protocol import CHECKPOINT, Experiment, run
-from adhoc_torchrl.envs.teams import TEAMS
+from adhoc_torchrl.envs.registry import TEAMS
 from conftest import compose_config
 from test_train_cli import train
 

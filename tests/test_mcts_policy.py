@@ -14,7 +14,8 @@ from adhoc_torchrl.planning.simulators import (
     plastic_simulator,
 )
 import reference as ref
-from adhoc_torchrl.envs.teams import greedy, make_team
+from adhoc_torchrl.envs.registry import make_team
+from adhoc_torchrl.envs.teams import greedy
 from adhoc_torchrl.envs.rules import captured, sample_start_positions
 
 

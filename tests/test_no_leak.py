@@ -19,7 +19,7 @@ from functools import wraps
 
 import pytest
 
-from adhoc_torchrl.envs import rules, teams
+from adhoc_torchrl.envs import probabilistic, registry, rules, teams
 from adhoc_torchrl.experiment.protocol import Experiment
 from adhoc_torchrl.planning import search
 from conftest import compose_config
@@ -36,7 +36,14 @@ FAST = (
 TRUE_RULES = {
     name: getattr(rules, name) for name in ("transition", "captured", "captured_ids", "apply_moves", "apply_moves_ids")
 }
-TRUE_TEAM = {name: getattr(teams, name) for name in ("greedy", "aware", "make_team")}
+TRUE_TEAM = {
+    "greedy": teams.greedy,
+    "aware": teams.aware,
+    "probabilistic": probabilistic.probabilistic,
+    "greedy_probabilistic": probabilistic.greedy_probabilistic,
+    "mixed": registry.mixed,
+    "make_team": registry.make_team,
+}
 
 
 class Leak(AssertionError):
@@ -96,8 +103,8 @@ def guard(monkeypatch):
             if id(value) in replacements and replacements[id(value)][1] is not value:
                 monkeypatch.setattr(module, attr, replacements[id(value)][1])
                 guard.patched.add((module_name, attr))
-    for name in list(teams.TEAMS):
-        monkeypatch.setitem(teams.TEAMS, name, replacements[id(TRUE_TEAM[name])][1])
+    for name in list(registry.TEAMS):
+        monkeypatch.setitem(registry.TEAMS, name, replacements[id(TRUE_TEAM[name])][1])
     return guard
 
 
@@ -119,7 +126,7 @@ def test_the_guard_patches_every_holder(guard):
     }
     assert expected <= guard.patched, expected - guard.patched
     assert all(hasattr(getattr(sys.modules[m], a), "__wrapped__") for m, a in guard.patched)
-    assert all(hasattr(policy, "__wrapped__") for policy in teams.TEAMS.values())
+    assert all(hasattr(policy, "__wrapped__") for policy in registry.TEAMS.values())
 
 
 @pytest.mark.parametrize("world_model", ["mse", "categorical"])

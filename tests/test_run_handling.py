@@ -257,7 +257,7 @@ def test_the_command_line_checks_a_config_without_loading_torch():
 def test_the_command_lines_agents_and_teams_are_the_registries():
     from adhoc_torchrl import cli
     from adhoc_torchrl.agents.registry import AGENTS
-    from adhoc_torchrl.envs.teams import TEAMS
+    from adhoc_torchrl.envs.registry import TEAMS
 
     assert sorted(cli.AGENTS) == sorted(AGENTS) and sorted(cli.TEAMS) == sorted(TEAMS)
 

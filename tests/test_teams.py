@@ -2,9 +2,10 @@ import pytest
 import torch
 
 import reference as ref
-from adhoc_torchrl.envs.teams import aware, greedy, make_team
+from play import team_states
+from adhoc_torchrl.envs.registry import make_team
+from adhoc_torchrl.envs.teams import aware, greedy
 from adhoc_torchrl.envs.torus import ACTION_NAMES, DOWN, LEFT, RIGHT, UP
-from adhoc_torchrl.envs.rules import sample_start_positions, transition
 
 ACTION_ORDER = ["up", "down", "left", "right"]
 
@@ -22,17 +23,6 @@ VARIANTS = [
 def variant_id(variant) -> str:
     name, options = variant
     return "-".join([name, *(f"{k}={'/'.join(v) if isinstance(v, list) else v}" for k, v in options.items())])
-
-
-def states_to_check(team, size, generator, batch=300, steps=12):
-    """Random starts plus the states the team itself visits: those crowd the prey,
-    where blocked steps and detours happen."""
-    positions = sample_start_positions(batch, size, generator)
-    seen = [positions]
-    for _ in range(steps):
-        positions, _ = transition(positions, team(positions, size, generator), size, generator)
-        seen.append(positions)
-    return torch.cat(seen)
 
 
 def reference_actions(name, options, world, size):
@@ -55,7 +45,7 @@ def as_world(row) -> list[tuple[int, int]]:
 def test_deterministic_actions_match_reference(variant, size, generator):
     name, options = variant
     team = make_team(name, **options)
-    states = states_to_check(team, size, generator, batch=100 if size == 20 else 300)
+    states = team_states(team, size, generator, batch=100 if size == 20 else 300)
     actions = team(states, size, generator).tolist()
     checked = 0
     for world, got in zip(states.tolist(), actions):
@@ -73,7 +63,7 @@ def test_aware_follows_the_thesis_path_search(size, generator):
     team visits: exact wherever no other predator stands on a cell the search
     around the prey alone tested, and close elsewhere (96-97% here; SPEC.md §2
     explains why a batched rule cannot replay the heap's ties exactly)."""
-    states = states_to_check(aware, size, generator, batch=150, steps=15)
+    states = team_states(aware, size, generator, batch=150, steps=15)
     actions = aware(states, size, generator).tolist()
     untouched = agree = total = 0
     for world, got in zip(states.tolist(), actions):
@@ -100,7 +90,7 @@ def test_aware_follows_the_thesis_path_search(size, generator):
 def fallback_state(name, options, size, generator):
     """A state where some predator's rule falls back to a random move."""
     team = make_team(name, **options)
-    for world in states_to_check(team, size, generator, batch=1000).tolist():
+    for world in team_states(team, size, generator, batch=1000).tolist():
         world = as_world(world)
         for i, expected in enumerate(reference_actions(name, options, world, size)):
             if expected is None:
@@ -182,7 +172,7 @@ def test_unknown_team_is_a_clear_error():
         ({"path": "astar"}, r"team.path='astar' is invalid: choose one of thesis, shortest"),
         ({"held_destination": "wait"}, r"team.held_destination='wait' is invalid: choose one of approach, random"),
         ({"cell_order": ["up", "up", "left", "right"]}, r"team.cell_order=\['up', 'up', 'left', 'right'\] is invalid"),
-        ({"speed": 2}, r"team.speed is not an option of team aware: choose from cell_order, held_destination, path"),
+        ({"speed": 2}, r"team.speed is not an option of team aware: choose from epsilon, cell_order, held_destination, path"),
     ],
 )
 def test_bad_team_options_are_clear_errors(options, message):

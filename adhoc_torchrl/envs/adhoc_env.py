@@ -7,7 +7,8 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.data import Categorical
 
-from adhoc_torchrl.envs.teams import TeamPolicy, make_team
+from adhoc_torchrl.envs.registry import make_team
+from adhoc_torchrl.envs.teams import TeamPolicy
 from adhoc_torchrl.envs.torus import NUM_MOVES
 from adhoc_torchrl.envs.pursuit_env import PursuitEnv
 from adhoc_torchrl.envs.rules import NUM_PREDATORS

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields
 
-from adhoc_torchrl.settings import Settings, choice
+from adhoc_torchrl.settings import Settings, choice, number
 
 MIN_SIZE = 3  # the smallest torus on which the four cells around the prey are distinct
 MOVE_NAMES = ("up", "down", "left", "right")  # a predator's actions 0..3 (envs/torus.py)
@@ -16,7 +16,19 @@ PATHS = ("thesis", "shortest")
 
 
 @dataclass(frozen=True)
-class GreedyOptions(Settings):
+class TeamOptions(Settings):
+    """What every team takes (the probabilistic teams take nothing else); its subclasses
+    add the options of one rule."""
+
+    epsilon: float = number(0.0, 0, 1)  # each predator's chance of a uniformly random move instead (the thesis code's eps-random agent)
+
+    def keywords(self) -> dict:
+        """The team function's keyword arguments (``epsilon`` wraps the function instead)."""
+        return {key: value for key, value in asdict(self).items() if key != "epsilon"}
+
+
+@dataclass(frozen=True)
+class GreedyOptions(TeamOptions):
     """``team=greedy``'s options (``greedy``'s keywords, by name)."""
 
     cell_order: list = field(default_factory=lambda: list(CELL_ORDER))  # the prey's neighbour cells in scan order: ties go to the first
@@ -31,7 +43,7 @@ class GreedyOptions(Settings):
 
     def keywords(self) -> dict:
         """The team function's keyword arguments."""
-        return {**asdict(self), "cell_order": tuple(MOVE_NAMES.index(str(name)) for name in self.cell_order)}
+        return {**super().keywords(), "cell_order": tuple(MOVE_NAMES.index(str(name)) for name in self.cell_order)}
 
 
 @dataclass(frozen=True)
@@ -42,7 +54,32 @@ class AwareOptions(GreedyOptions):
     path: str = choice(PATHS[0], PATHS)  # thesis: the thesis code's A* first step; shortest: a shortest path, ties in action order
 
 
-TEAM_OPTIONS: dict[str, type[GreedyOptions]] = {"greedy": GreedyOptions, "aware": AwareOptions}
+@dataclass(frozen=True)
+class MixedOptions(TeamOptions):
+    """``team=mixed``'s options: the rule of each teammate (predators 1, 2, 3), each with
+    its default options."""
+
+    members: list = field(default_factory=lambda: ["greedy", "aware", "probabilistic"])
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        kinds = [name for name in TEAM_OPTIONS if name != "mixed"]
+        value = self.members
+        if isinstance(value, str) or len(value) != 3 or any(str(m) not in kinds for m in value):
+            shown = value if isinstance(value, str) else list(value)
+            raise ValueError(f"members={shown!r} is invalid: must list 3 teams, one per teammate, from {', '.join(kinds)}")
+
+    def keywords(self) -> dict:
+        return {**super().keywords(), "members": tuple(map(str, self.members))}
+
+
+TEAM_OPTIONS: dict[str, type[TeamOptions]] = {
+    "greedy": GreedyOptions,
+    "aware": AwareOptions,
+    "probabilistic": TeamOptions,
+    "greedy_probabilistic": TeamOptions,
+    "mixed": MixedOptions,
+}
 
 
 

@@ -14,7 +14,7 @@ scan of the prey's cells, the first-minimum trick, the fallbacks and the tables.
 """
 from __future__ import annotations
 
-from functools import lru_cache, partial
+from functools import lru_cache
 from typing import Callable, Sequence
 
 import torch
@@ -23,7 +23,7 @@ from adhoc_torchrl.envs.torus import DOWN, LEFT, NUM_MOVES, RIGHT, STAY, UP, Tor
 from adhoc_torchrl.envs.paths import first_step_ids
 from adhoc_torchrl.envs.thesis_path import NEIGHBOUR_ORDER, thesis_path_table
 from adhoc_torchrl.envs.rules import NUM_PREDATORS, PREY
-from adhoc_torchrl.envs.options import HELD_DESTINATION, PATHS, team_keywords
+from adhoc_torchrl.envs.options import HELD_DESTINATION, PATHS
 
 # The move that undoes each move, and each axis's step the positive / negative way (x, y).
 OPPOSITE = torch.tensor([DOWN, UP, RIGHT, LEFT, STAY])  # index 4 (not next to the prey): stay
@@ -250,13 +250,3 @@ def _thesis_first_step(
     preference = (place + demoted) * NUM_MOVES + neighbour
     step, found = first_step_ids(predators, obstacles, dest, tables, preference)
     return torch.where(exact, prefer.long(), step), found | exact
-
-
-TEAMS: dict[str, TeamPolicy] = {"greedy": greedy, "aware": aware}
-
-
-def make_team(name: str, **options) -> TeamPolicy:
-    """The team ``name`` with its options (``options.TEAM_OPTIONS``; ``team.<option>=`` on the command line)."""
-    if name not in TEAMS:
-        raise ValueError(f"team {name!r} is unknown: choose one of {', '.join(TEAMS)}")
-    return partial(TEAMS[name], **team_keywords(name, options))
