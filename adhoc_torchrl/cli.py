@@ -49,7 +49,7 @@ def describe(cfg: DictConfig, evaluation: dict, learns: bool) -> str:
         interval = "one episode: no interval"
     else:
         interval = f"{evaluation['confidence']:.0%} CI [{evaluation['low']:.2f}, {evaluation['high']:.2f}]"
-    return (f"{cfg.agent.name} with {cfg.team.name} on {cfg.world.size}x{cfg.world.size} {when}: "
+    return (f"{cfg.agent.name} with {evaluation.get('team', cfg.team.name)} on {cfg.world.size}x{cfg.world.size} {when}: "
             f"{evaluation['mean']:.2f} steps to capture, {interval}, {evaluation['capped']}/{evaluation['episodes']} capped")
 
 

@@ -35,7 +35,8 @@ hydra:
       Main settings (python train.py --cfg job prints them all with their defaults):
         planner.playouts, planner.depth, planner.c, planner.rollout=random|team, planner.precision=bf16|fp32
         learner.world_model=mse|categorical, learner.epochs, learner.data=buffer|episode
-        train.epsilon, train.evaluate_after=[1,50,200], eval.episodes, seed, device=cpu|cuda, threads=auto|N
+        train.epsilon, train.evaluate_after=[1,50,200], train.team_schedule=[[greedy,200],[aware,200]]
+        eval.episodes, seed, device=cpu|cuda, threads=auto|N
         world.max_steps, world.prey_can_stay
 
       Resume: the same command with hydra.run.dir=<run dir> (or the same hydra.sweep.dir=<dir>).

@@ -80,3 +80,37 @@ def test_interrupted_run_resumes_to_the_same_numbers(tmp_path, monkeypatch):
     monkeypatch.setattr(Experiment, "train_episode", original)
     resumed = run(compose_config(*overrides), tmp_path / "resumed", progress=False)
     assert [e["steps"] for e in resumed["evaluations"]] == [e["steps"] for e in straight["evaluations"]]
+
+
+def test_a_team_switch_mid_run_changes_the_team_without_notice(tmp_path):
+    """Under train.team_schedule the agent trains with one team, then another; each
+    checkpoint is evaluated with the team of its moment, on the same start states."""
+    small = ("agent=dqn", "world='5'", "eval.episodes=6", "world.max_steps=40", "logger.tensorboard=false")
+    switched = run(compose_config(*small, "train.team_schedule=[[greedy,3],[aware,2]]", "train.evaluate_after=[3,5]"),
+                   tmp_path / "switched", progress=False)
+    greedy_only = run(compose_config(*small, "team=greedy", "train.evaluate_after=[3,5]"), tmp_path / "greedy",
+                      progress=False)
+    before, after = switched["evaluations"]
+    assert (before["team"], after["team"]) == ("greedy", "aware") and switched["team"] == "greedy_then_aware"
+    assert before["steps"] == greedy_only["evaluations"][0]["steps"]  # the same run until the switch
+    assert after["steps"] != greedy_only["evaluations"][1]["steps"]  # then another team played and was scored
+    assert switched["start_states_sha1"] == greedy_only["start_states_sha1"]
+
+
+def test_a_switched_run_resumes_with_the_team_of_its_episode(tmp_path, monkeypatch):
+    overrides = ("agent=dqn", "world='5'", "eval.episodes=6", "world.max_steps=40", "logger.tensorboard=false",
+                 "train.team_schedule=[[greedy,2],[aware,3]]", "train.evaluate_after=[1,5]")
+    straight = run(compose_config(*overrides), tmp_path / "straight", progress=False)
+    original = Experiment.train_episode
+
+    def cut(self):
+        if self.episode == 3:  # after the switch
+            raise KeyboardInterrupt
+        return original(self)
+
+    monkeypatch.setattr(Experiment, "train_episode", cut)
+    with pytest.raises(KeyboardInterrupt):
+        run(compose_config(*overrides), tmp_path / "cut", progress=False)
+    monkeypatch.setattr(Experiment, "train_episode", original)
+    resumed = run(compose_config(*overrides), tmp_path / "cut", progress=False)
+    assert [e["steps"] for e in resumed["evaluations"]] == [e["steps"] for e in straight["evaluations"]]

@@ -52,8 +52,9 @@ def planner(cfg, simulator: Simulator, generator: torch.Generator, team_rollout:
 
 def build_plastic(cfg, env: AdHocEnv) -> AdHocAgent:
     generator = stream(cfg.seed, "agent", env.device)
-    simulator = plastic_simulator(env.team, env.size, env.prey_can_stay)
-    return AdHocAgent(planner(cfg, simulator, generator, team_rollout(env.team, env.size)), generator)
+    # the team playing now, also after a team switch: plastic is told the true team
+    simulator = plastic_simulator(env.current_team, env.size, env.prey_can_stay)
+    return AdHocAgent(planner(cfg, simulator, generator, team_rollout(env.current_team, env.size)), generator)
 
 
 def _learning_planner(cfg, env: AdHocEnv, simulator_of) -> LearningAgent:

@@ -18,7 +18,7 @@ def build_random(cfg, env: AdHocEnv) -> AdHocAgent:
 
 def build_handcoded(cfg, env: AdHocEnv) -> AdHocAgent:
     generator = stream(cfg.seed, "agent", env.device)
-    return AdHocAgent(HandCodedPolicy(env.team, env.size, generator), generator)
+    return AdHocAgent(HandCodedPolicy(env.current_team, env.size, generator), generator)
 
 
 AgentBuilder = Callable[[Any, AdHocEnv], AdHocAgent]

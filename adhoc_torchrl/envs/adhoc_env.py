@@ -27,9 +27,17 @@ class AdHocEnv(PursuitEnv):
     """
 
     def __init__(self, team: str | TeamPolicy = "greedy", team_options: Mapping | None = None, **world_kwargs):
+        self.set_team(team, team_options)
+        super().__init__(**world_kwargs)
+
+    def set_team(self, team: str | TeamPolicy, team_options: Mapping | None = None) -> None:
+        """Replace the teammates (a team switch: the next step is the new team's)."""
         self.team_name = team if isinstance(team, str) else getattr(team, "__name__", "custom")
         self.team = make_team(team, **(team_options or {})) if isinstance(team, str) else team
-        super().__init__(**world_kwargs)
+
+    def current_team(self, positions: torch.Tensor, size: int, generator: torch.Generator | None = None) -> torch.Tensor:
+        """The team playing now, as a ``TeamPolicy`` that follows ``set_team``."""
+        return self.team(positions, size, generator)
 
     def _make_specs(self) -> None:
         super()._make_specs()

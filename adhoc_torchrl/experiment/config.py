@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import os
 import re
-from dataclasses import MISSING, dataclass, fields
+from dataclasses import MISSING, dataclass, field, fields
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
@@ -98,6 +98,20 @@ class WorldConfig(Settings):
 class TrainConfig(Settings):
     epsilon: float = number(0.9, 0, 1)  # exploration of the ad hoc agent in training episodes
     evaluate_after: list = integers([1, 50, 200], minimum=1)  # training episodes after which it is evaluated; training stops at the last
+    team_schedule: list = field(default_factory=list)  # [[team, episodes], ...]: the team changes without notice (replaces team=); [] keeps team=
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        kinds = list(TEAM_OPTIONS)
+        for entry in self.team_schedule:
+            if (isinstance(entry, str) or len(entry) != 2 or str(entry[0]) not in kinds
+                    or isinstance(entry[1], bool) or not isinstance(entry[1], int) or entry[1] < 1):
+                raise ValueError(f"team_schedule={list(map(list, self.team_schedule))} is invalid: must list "
+                                 f"[team, episodes] pairs, each team one of {', '.join(kinds)} and episodes >= 1")
+        covered = sum(int(episodes) for _, episodes in self.team_schedule)
+        if self.team_schedule and covered < max(self.evaluate_after):
+            raise ValueError(f"team_schedule={list(map(list, self.team_schedule))} is invalid: it covers {covered} "
+                             f"episodes, train.evaluate_after reaches {max(self.evaluate_after)}")
 
 
 @dataclass(frozen=True)
@@ -197,6 +211,20 @@ def register() -> None:
 def team_options(cfg: DictConfig) -> dict:
     """The team group's settings other than its name: ``make_team``'s options."""
     return {key: value for key, value in OmegaConf.to_container(cfg.team, resolve=True).items() if key != "name"}
+
+
+def team_at(cfg: DictConfig, episode: int) -> tuple[str, dict]:
+    """The team (name, options) that plays training episode ``episode`` (1-based; an
+    evaluation after episode k plays with episode k's team): ``team=`` with its options,
+    or under ``train.team_schedule`` the scheduled team with its default options."""
+    if not cfg.train.team_schedule:
+        return cfg.team.name, team_options(cfg)
+    last = 0
+    for name, episodes in cfg.train.team_schedule:
+        last += int(episodes)
+        if episode <= last:
+            return str(name), {}
+    return str(cfg.train.team_schedule[-1][0]), {}
 
 
 def validate(cfg: DictConfig, known_agents, known_teams) -> None:

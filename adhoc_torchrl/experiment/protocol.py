@@ -26,15 +26,15 @@ from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.experiment.checkpoint import (
     CHECKPOINT, RUN_FORMAT, evaluated, flat_config, load_run_checkpoint, save_atomic, schedule, write_json_atomic,
 )
-from adhoc_torchrl.experiment.config import team_options, torch_threads
+from adhoc_torchrl.experiment.config import team_at, torch_threads
 from adhoc_torchrl.experiment.evaluation import Unfinished, evaluation_start_states, play_episodes, summarize
 from adhoc_torchrl.experiment.signals import sigterm_as_interrupt
 from adhoc_torchrl.seeding import evaluation_seed, stream_seed
 
 def make_env(cfg: DictConfig, batch_size: int) -> AdHocEnv:
+    """The world with the team of the first training episode."""
     return AdHocEnv(
-        cfg.team.name,
-        team_options(cfg),
+        *team_at(cfg, 1),
         size=cfg.world.size,
         batch_size=batch_size,
         max_steps=cfg.world.max_steps,
@@ -100,6 +100,8 @@ class Experiment:
     def evaluate(self, after_episodes: int) -> dict:
         """Score the agent on the evaluation start states, carrying on from this
         checkpoint's unfinished evaluation if the run directory holds one."""
+        for env in (self.env, self.eval_env):  # the team of that moment (a planner over the true team reads self.env's)
+            env.set_team(*team_at(self.cfg, max(after_episodes, 1)))
         path = self.run_dir / UNFINISHED_EVALUATION
         saved = None
         if path.exists():
@@ -145,10 +147,13 @@ class Experiment:
             scores = {f"eval/{name}": getattr(score, name) for name in ("mean", "low", "high", "capped")}
             times = {"time/eval_seconds": seconds, "time/eval_ms_per_step": 1e3 * seconds / max(int(steps.max()), 1)}
             self.logger.log_metrics(scores | times, after_episodes)
-        return {"after_episodes": after_episodes, **score.as_dict(), "seconds": seconds, "steps": steps.tolist()}
+        return {"after_episodes": after_episodes, "team": self.eval_env.team_name, **score.as_dict(), "seconds": seconds,
+                "steps": steps.tolist()}
 
     def train_episode(self) -> dict[str, float]:
+        """Play training episode ``self.episode + 1`` with that episode's team, then learn."""
         began = time.perf_counter()
+        self.env.set_team(*team_at(self.cfg, self.episode + 1))
         rollout = self.env.rollout(self.cfg.world.max_steps, self.agent.explore, break_when_any_done=True)
         metrics = self.agent.learn(rollout)
         metrics["train/steps"] = float(rollout.shape[-1])
@@ -159,7 +164,7 @@ class Experiment:
     def results(self) -> dict:
         return {
             "agent": self.cfg.agent.name,
-            "team": self.cfg.team.name,
+            "team": "_then_".join(str(name) for name, _ in self.cfg.train.team_schedule) or self.cfg.team.name,
             "world": self.cfg.world.size,
             "seed": self.cfg.seed,
             "learns": self.agent.learns,
@@ -205,13 +210,20 @@ class Experiment:
             # a resumed run hides whatever the interrupted one logged after its checkpoint
             self.logger = ResumableTensorboardLogger(self.run_dir, purge_step=self.episode + 1 if resumed else 0)
         with sigterm_as_interrupt():
-            if not self.agent.learns:
+            if not self.agent.learns and not self.cfg.train.team_schedule:
                 # Nothing to learn: one evaluation stands for every checkpoint (a longer schedule reuses it).
                 score = self.evaluations[0] if self.evaluations else self.evaluate(0)
                 self.evaluations = [{**score, "after_episodes": c} for c in self.schedule]
                 self._checkpoint()
                 if announce is not None:
                     announce(score, False)
+            elif not self.agent.learns:  # nothing to learn, but each checkpoint has the team of its moment
+                for after in self.schedule:
+                    if after not in evaluated(self.evaluations):
+                        self.evaluations.append(self.evaluate(after))
+                        self._checkpoint()
+                        if announce is not None:
+                            announce(self.evaluations[-1], False)
             bar = tqdm(total=self.episodes, initial=self.episode, disable=not self.progress, desc="training", unit="ep")
             while True:
                 if self.episode in self.schedule and self.episode not in evaluated(self.evaluations):
