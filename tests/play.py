@@ -11,14 +11,16 @@ from adhoc_torchrl.envs.torus import NUM_MOVES
 
 
 def random_play(
-    team: str, size: int, episodes: int, seed: int, max_steps: int = 500, prey_can_stay: bool = True
+    team: str, size: int, episodes: int, seed: int, max_steps: int = 500, prey_can_stay: bool = True,
+    team_options: dict | None = None,
 ) -> TensorDictBase:
     """``episodes`` episodes of a uniformly random ad hoc agent with ``team``: batch [episodes, T].
 
     They run side by side in one batched env; each row is one episode (steps
     after its end are dropped by ``rollout_transitions``). Seeded throughout.
     """
-    env = AdHocEnv(team, size=size, batch_size=episodes, seed=seed, max_steps=max_steps, prey_can_stay=prey_can_stay)
+    env = AdHocEnv(team, team_options, size=size, batch_size=episodes, seed=seed, max_steps=max_steps,
+                   prey_can_stay=prey_can_stay)
     generator = torch.Generator().manual_seed(seed)
 
     def policy(tensordict: TensorDictBase) -> TensorDictBase:

@@ -218,3 +218,21 @@ def test_own_probs_are_the_teammate_network_in_predator_0s_place():
     assert torch.allclose(model.own_probs(positions), model.action_probs(swapped)[:, 0], atol=1e-6)
     moves = model.sample_as_team(positions, torch.Generator().manual_seed(1))
     assert moves.shape == (500,) and ((moves >= 0) & (moves < 4)).all()
+
+
+@pytest.mark.parametrize("slots, low, high", [("shared", 0.0, 0.5), ("per_slot", 0.95, 1.0)])
+def test_only_a_per_slot_teammate_model_tells_teammates_apart(slots, low, high):
+    """Teammate k always takes move k, wherever it stands: one network per slot learns
+    it; one shared network sees only views, which do not say whose they are."""
+    torch.manual_seed(0)
+    size = 7
+    model = TeammateModel(size, hidden=32, slots=slots)
+    optimiser = torch.optim.Adam(model.parameters(), lr=1e-2)
+    positions = sample_start_positions(2000, size, torch.Generator().manual_seed(0))
+    actions = torch.tensor([0, 1, 2]).expand(2000, 3)  # [n, 3]
+    for _ in range(300):
+        optimiser.zero_grad()
+        torch.nn.functional.cross_entropy(model.logits(positions).flatten(0, 1), actions.flatten()).backward()
+        optimiser.step()
+    accuracy = (model.action_probs(positions).argmax(-1) == actions).float().mean().item()
+    assert low <= accuracy <= high

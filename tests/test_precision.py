@@ -78,3 +78,13 @@ def test_fp32_is_the_models_themselves_and_an_unknown_precision_is_refused():
     assert planner_models("fp32", world, teammates) == (world, teammates)
     with pytest.raises(ValueError, match="precision='fp16' is invalid: choose one of fp32, bf16"):
         planner_models("fp16", world)
+
+
+def test_a_per_slot_teammate_model_is_copied_network_by_network():
+    torch.manual_seed(0)
+    model = TeammateModel(7, slots="per_slot")
+    low = PlannerCopy(model, torch.bfloat16).current()
+    assert sum(isinstance(m, LowPrecisionMLP) for m in low.modules()) == 3
+    positions = states(300)
+    assert torch.allclose(low.action_probs(positions), model.action_probs(positions), atol=0.02)
+    assert torch.allclose(low.own_probs(positions), model.own_probs(positions), atol=0.02)

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from adhoc_torchrl.settings import Settings, choice, integer, number
 
 WORLD_MODEL_KINDS = ("mse", "categorical")  # learning/models.py's WORLD_MODELS, by name
+TEAMMATE_MODEL_KINDS = ("shared", "per_slot")  # learning/models.py's TEAMMATE_MODELS
 
 
 @dataclass(frozen=True)
@@ -13,6 +14,7 @@ class LearnerConfig(Settings):
     """The ``learner`` section: the world and teammate models of the learning agents."""
 
     world_model: str = choice("mse", WORLD_MODEL_KINDS)  # mse: the thesis's regression of the state change; categorical: a distribution per entity
+    teammate_model: str = choice("shared", TEAMMATE_MODEL_KINDS)  # shared: one network for every teammate (the thesis); per_slot: one per teammate
     hidden: int = integer(128, minimum=1)  # units of each hidden layer
     lr: float = number(1e-3, low=0, low_open=True)  # Adam
     batch_size: int = integer(64, minimum=1)

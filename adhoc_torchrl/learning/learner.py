@@ -33,7 +33,7 @@ class OnlineLearner:
         self.config = config or LearnerConfig()
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(stream_seed(seed, "learner_weights"))
-            self.teammate_model = TeammateModel(size, self.config.hidden)
+            self.teammate_model = TeammateModel(size, self.config.hidden, self.config.teammate_model)
             self.world_model = make_world_model(self.config.world_model, size, self.config.hidden)
         self.teammate_loss = TeammateLoss(self.teammate_model)
         self.world_loss = make_world_model_loss(self.world_model, self.config.capture_weight)

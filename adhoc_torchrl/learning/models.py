@@ -103,20 +103,46 @@ def _check_state(positions: torch.Tensor, joint_action: torch.Tensor | None = No
         )
 
 
+class PerSlotMLP(nn.Module):
+    """One ``mlp`` per teammate slot: [..., 3, F] -> [..., 3, out], slot k through network k.
+    ``own`` reads predator 0's view ([..., F]) with slot 1's network (the first teammate's,
+    as a mixed team's predator 0 plays its first member's rule)."""
+
+    def __init__(self, inputs: int, outputs: int, hidden: int, slots: int = NUM_PREDATORS - 1):
+        super().__init__()
+        self.nets = nn.ModuleList(mlp(inputs, outputs, hidden) for _ in range(slots))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.stack([net(x[..., k, :]) for k, net in enumerate(self.nets)], dim=-2)
+
+    def own(self, x: torch.Tensor) -> torch.Tensor:
+        return self.nets[0](x)
+
+
+TEAMMATE_MODELS = ("shared", "per_slot")
+
+
 class TeammateModel(TensorDictModuleBase):
     """Distribution of each teammate's action, from its own view (features.teammate_features).
 
     8 -> hidden -> hidden -> 4 with ReLU; softmax of the output gives the
-    probabilities. ``forward`` writes the logits of teammates 1..3.
+    probabilities. ``slots="shared"`` (the thesis's): one network for every
+    teammate, which suits a homogeneous team; ``"per_slot"``: one network per
+    teammate slot (``PerSlotMLP``), for teams whose members differ. ``forward``
+    writes the logits of teammates 1..3.
     """
 
     kind = "teammate"
 
-    def __init__(self, size: int, hidden: int = 128):
+    def __init__(self, size: int, hidden: int = 128, slots: str = "shared"):
         super().__init__()
+        if slots not in TEAMMATE_MODELS:
+            raise ValueError(f"teammate model {slots!r} is unknown: choose one of {', '.join(TEAMMATE_MODELS)}")
         self.size = check_size(size)
         self.hidden = hidden
-        self.net = mlp(TEAMMATE_FEATURES, NUM_MOVES, hidden)
+        self.slots = slots
+        self.net = mlp(TEAMMATE_FEATURES, NUM_MOVES, hidden) if slots == "shared" else PerSlotMLP(
+            TEAMMATE_FEATURES, NUM_MOVES, hidden)
         self.in_keys = ["positions"]
         self.out_keys = ["teammate_logits"]
 
@@ -140,10 +166,11 @@ class TeammateModel(TensorDictModuleBase):
 
     @torch.no_grad()
     def own_probs(self, positions: torch.Tensor) -> torch.Tensor:
-        """[B, 5, 2] -> [B, 4]: how the (homogeneous) teammates would act in predator 0's
-        place: the same network on predator 0's own view."""
+        """[B, 5, 2] -> [B, 4]: how the teammates would act in predator 0's place: the
+        (first slot's) network on predator 0's own view."""
         _check_state(positions)
-        return softmax(self.net(own_features(positions, self.size)))
+        net = self.net.own if isinstance(self.net, PerSlotMLP) else self.net
+        return softmax(net(own_features(positions, self.size)))
 
     @torch.no_grad()
     def sample_as_team(self, positions: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:

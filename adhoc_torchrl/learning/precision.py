@@ -77,10 +77,11 @@ class PlannerCopy:
     def __init__(self, model: nn.Module, dtype: torch.dtype):
         self.source = model
         self.copy = copy.deepcopy(model).requires_grad_(False)
-        # every ``net`` (the model's and its capture head's) computes in dtype
+        # every network (``models.mlp``: the model's, its capture head's, each slot's) computes in dtype
         for module in list(self.copy.modules()):
-            if isinstance(getattr(module, "net", None), nn.Sequential):
-                module.net = LowPrecisionMLP(module.net, dtype)
+            for name, child in list(module.named_children()):
+                if isinstance(child, nn.Sequential) and all(isinstance(m, (nn.Linear, nn.ReLU)) for m in child):
+                    setattr(module, name, LowPrecisionMLP(child, dtype))
         self._pairs = list(zip(model.parameters(), self.copy.parameters()))
         self._versions: tuple[int, ...] | None = None
 
