@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -31,6 +32,24 @@ AGENTS = group_options("agent")  # the registry's names (agents/registry.py; a t
 TEAMS = list(TEAM_OPTIONS)
 
 log = logging.getLogger("train")
+
+# Ctrl-C during Hydra's start-up of a single run is held until the run's own code starts:
+# Hydra's config reader, interrupted mid-read, fails with an error of its own and a traceback.
+_held_interrupt = {"armed": False, "pressed": False}
+
+
+def _hold_interrupt(signum, frame) -> None:
+    _held_interrupt["pressed"] = True
+
+
+def _release_interrupt() -> None:
+    """Give Ctrl-C back its usual effect; one pressed while held stops the run now."""
+    if not _held_interrupt["armed"]:
+        return
+    _held_interrupt["armed"] = False
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    if _held_interrupt["pressed"]:
+        raise KeyboardInterrupt
 
 
 def run_dir_given(argv: list[str]) -> Path | None:
@@ -55,6 +74,7 @@ def describe(cfg: DictConfig, evaluation: dict, learns: bool) -> str:
 
 @hydra.main(config_path=CONFIG_PACKAGE, config_name="config", version_base=None)
 def main(cfg: DictConfig) -> None:
+    _release_interrupt()
     os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")  # TorchRL's INFO lines (read when it loads) would break the bar
     try:
         validate(cfg, AGENTS, TEAMS)
@@ -143,6 +163,9 @@ def train() -> None:
     if sweep:  # an interrupted parallel sweep's worker semaphores are cleaned up, not worth a warning
         os.environ.setdefault("PYTHONWARNINGS", "ignore:resource_tracker:UserWarning")
     sys.argv[1:] = quote_group_values(sys.argv[1:])
+    if not sweep and signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not where Ctrl-C is ignored
+        _held_interrupt["armed"] = True
+        signal.signal(signal.SIGINT, _hold_interrupt)
     try:
         main()
     except KeyboardInterrupt:  # inside Hydra: before a run began, or a sweep's launcher while its jobs ran
