@@ -49,6 +49,7 @@ EXPECTED_MINUTES = {
 }
 START_MINUTES = 0.1  # a job's start-up, whatever it runs
 TRAINING_SHARE = 0.3  # of a learning job's time; its evaluations share the rest
+FINISHED_SECONDS = 10.0  # how often the monitor looks for finished jobs (a glob and a read per job)
 
 
 class Job:
@@ -301,10 +302,13 @@ def main(argv: list[str] | None = None) -> int:
 def watch(sweep: subprocess.Popen, monitor: Monitor, sessions: Sessions, every: float) -> None:
     """Until the sweep ends: each job's scores as it completes, a status line every ``every`` seconds."""
     next_line = time.monotonic() + every
+    next_look = 0.0  # every job's progress.json is read at most every FINISHED_SECONDS
     while sweep.poll() is None:
         time.sleep(min(1.0, every))
-        for line in monitor.finished_since():
-            print(line, flush=True)
+        if time.monotonic() >= next_look:
+            for line in monitor.finished_since():
+                print(line, flush=True)
+            next_look = time.monotonic() + min(FINISHED_SECONDS, every)
         if time.monotonic() >= next_line:
             sessions.tick()
             print(monitor.line(), flush=True)

@@ -41,7 +41,7 @@ from functools import lru_cache
 import torch
 
 from adhoc_torchrl.envs.rules import PREY
-from adhoc_torchrl.envs.teams import _first_min, _prey_cells, _scan, _taken, _toward_prey
+from adhoc_torchrl.envs.teams import first_min, prey_cells, scan, step_into_prey, taken
 from adhoc_torchrl.envs.thesis_path import NEIGHBOUR_ORDER
 from adhoc_torchrl.envs.torus import DOWN, LEFT, NUM_MOVES, RIGHT, STAY, UP, torus_tables
 
@@ -152,15 +152,15 @@ def greedy_probabilistic_probs(positions: torch.Tensor, size: int) -> torch.Tens
     tables = torus_tables(size, positions.device)
     ids = tables.entity_ids(positions)  # [5, B]
     predators = ids[PREY + 1 :]  # [4, B]
-    adjacent, _ = _toward_prey(predators, tables.around(ids[PREY]), tables)
-    cells = _prey_cells(ids[PREY], _scan(NEIGHBOUR_ORDER, positions.device)[0], tables)  # [4 cells, B]
-    dist = tables.dist(cells.unsqueeze(1), predators.unsqueeze(0)).masked_fill(_taken(cells, ids).unsqueeze(1), 4 * size)
-    target = torch.where(adjacent, ids[PREY], cells.gather(0, _first_min(dist, tables)[1]))  # [4, B]
+    adjacent, _ = step_into_prey(predators, tables.around(ids[PREY]), tables)
+    cells = prey_cells(ids[PREY], scan(NEIGHBOUR_ORDER, positions.device)[0], tables)  # [4 cells, B]
+    dist = tables.dist(cells.unsqueeze(1), predators.unsqueeze(0)).masked_fill(taken(cells, ids).unsqueeze(1), 4 * size)
+    target = torch.where(adjacent, ids[PREY], cells.gather(0, first_min(dist, tables)[1]))  # [4, B]
 
     gap = tables.cells(target) - tables.cells(predators)  # [4, B, 2]
     forward, backward = torch.remainder(gap, size), torch.remainder(-gap, size)
     shorter = torch.minimum(forward, backward)
-    blocked = 3 * _taken(tables.around(predators).flatten(0, 1), predators).view(NUM_MOVES, *predators.shape)  # [4 moves, 4, B]
+    blocked = 3 * taken(tables.around(predators).flatten(0, 1), predators).view(NUM_MOVES, *predators.shape)  # [4 moves, 4, B]
     forward = forward + torch.stack((blocked[RIGHT], blocked[UP]), dim=-1)
     backward = backward + torch.stack((blocked[LEFT], blocked[DOWN]), dim=-1)
     along_x = torch.sigmoid(2.0 * (shorter[..., 0] - shorter[..., 1]))  # [4, B]

@@ -34,7 +34,7 @@ TeamPolicy = Callable[[torch.Tensor, int, "torch.Generator | None"], torch.Tenso
 
 
 @lru_cache(maxsize=None)
-def _scan(cell_order: tuple[int, ...], device: torch.device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+def scan(cell_order: tuple[int, ...], device: torch.device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """The scan order as tensors [4] each: the move from the prey to each scanned
     cell, the move from each scanned cell back to the prey, each move's place in the scan."""
     order = torch.tensor(cell_order, device=device)
@@ -42,8 +42,8 @@ def _scan(cell_order: tuple[int, ...], device: torch.device) -> tuple[torch.Tens
     return order, OPPOSITE.to(device).index_select(0, order), place.to(torch.int16)
 
 
-def _prey_cells(prey: torch.Tensor, order: torch.Tensor, tables: TorusTables) -> torch.Tensor:
-    """The prey's neighbour cells in scan order (``order``, from ``_scan``): [B] -> [4 cells, B]."""
+def prey_cells(prey: torch.Tensor, order: torch.Tensor, tables: TorusTables) -> torch.Tensor:
+    """The prey's neighbour cells in scan order (``order``, from ``scan``): [B] -> [4 cells, B]."""
     return tables.step(prey.unsqueeze(0), order.view(-1, 1))
 
 
@@ -52,7 +52,7 @@ def _random_moves(batch: int, device, generator: torch.Generator | None) -> torc
     return torch.randint(NUM_MOVES, (batch, NUM_PREDATORS), generator=generator, device=device).t()
 
 
-def _toward_prey(predators: torch.Tensor, around: torch.Tensor, tables: TorusTables) -> tuple[torch.Tensor, torch.Tensor]:
+def step_into_prey(predators: torch.Tensor, around: torch.Tensor, tables: TorusTables) -> tuple[torch.Tensor, torch.Tensor]:
     """Which predators stand next to the prey, and the move into it.
 
     predators [4, B] and around [4, B] (the prey's neighbours in action order),
@@ -65,12 +65,12 @@ def _toward_prey(predators: torch.Tensor, around: torch.Tensor, tables: TorusTab
     return cell < NUM_MOVES, into
 
 
-def _taken(cells: torch.Tensor, ids: torch.Tensor) -> torch.Tensor:
+def taken(cells: torch.Tensor, ids: torch.Tensor) -> torch.Tensor:
     """Whether an entity stands on each cell: cells [K, B], ids [5, B] -> [K, B]."""
     return (ids.unsqueeze(1) == cells.unsqueeze(0)).amax(0)
 
 
-def _first_min(values: torch.Tensor, tables: TorusTables) -> tuple[torch.Tensor, torch.Tensor]:
+def first_min(values: torch.Tensor, tables: TorusTables) -> tuple[torch.Tensor, torch.Tensor]:
     """Minimum over dim 0 (size 4) and its first index: int16 [4, ...] -> ([...], [...]).
 
     The index rides in the low bits of the key, because ``argmin`` over a
@@ -124,21 +124,21 @@ def greedy(
     ids = tables.entity_ids(positions)  # [5, B]
     predators = ids[PREY + 1 :]  # [4, B]
 
-    adjacent, toward_prey = _toward_prey(predators, tables.around(ids[PREY]), tables)
-    cells = _prey_cells(ids[PREY], _scan(tuple(cell_order), positions.device)[0], tables)  # [4 cells, B]
-    cell_taken = _taken(cells, ids)  # [4 cells, B]
+    adjacent, toward_prey = step_into_prey(predators, tables.around(ids[PREY]), tables)
+    cells = prey_cells(ids[PREY], scan(tuple(cell_order), positions.device)[0], tables)  # [4 cells, B]
+    cell_taken = taken(cells, ids)  # [4 cells, B]
     dist = tables.dist(cells.unsqueeze(1), predators.unsqueeze(0))  # [4 cells, 4 pred, B]
     dist = dist.masked_fill(cell_taken.unsqueeze(1), 4 * size)
     any_free = ~cell_taken.amin(0)  # [B]
-    target = cells.gather(0, _first_min(dist, tables)[1])  # [4 pred, B]
+    target = cells.gather(0, first_min(dist, tables)[1])  # [4 pred, B]
 
     first_table, second_table = _greedy_choices(size, positions.device)
     pair = (predators * (size * size) + target).reshape(-1)
     first = first_table.index_select(0, pair).view(predators.shape)
     second = second_table.index_select(0, pair).view(predators.shape)
     chosen = torch.where(
-        _taken(tables.step(predators, first), ids),
-        torch.where(_taken(tables.step(predators, second), ids), random, second),
+        taken(tables.step(predators, first), ids),
+        torch.where(taken(tables.step(predators, second), ids), random, second),
         first,
     )
     return torch.where(adjacent, toward_prey, torch.where(any_free, chosen, random)).t()
@@ -157,9 +157,9 @@ def _assign(predators: torch.Tensor, cells: torch.Tensor, tables: TorusTables) -
     slots = tables.directions.unsqueeze(1)  # [4, 1]: predator or cell index
     destination = torch.zeros_like(predators)
     for _ in range(NUM_PREDATORS):
-        nearest_dist, nearest_cell = _first_min(dist, tables)  # [4 pred, B]; an assigned predator's is `big`
+        nearest_dist, nearest_cell = first_min(dist, tables)  # [4 pred, B]; an assigned predator's is `big`
         # the farthest first, ties to the lower index: the first minimum of the negation
-        _, predator = _first_min(nearest_dist.masked_fill(nearest_dist >= big, -1).neg(), tables)
+        _, predator = first_min(nearest_dist.masked_fill(nearest_dist >= big, -1).neg(), tables)
         predator = predator.unsqueeze(0)  # [1, B]
         cell = nearest_cell.gather(0, predator)  # [1, B]
         chosen = slots == predator  # [4 pred, B]
@@ -197,11 +197,11 @@ def aware(
     random = _random_moves(positions.shape[0], positions.device, generator)  # [4, B]
     ids = tables.entity_ids(positions)  # [5, B]
     predators = ids[PREY + 1 :]
-    order, back, place = _scan(tuple(cell_order), positions.device)
-    cells = _prey_cells(ids[PREY], order, tables)  # [4 cells, B]
+    order, back, place = scan(tuple(cell_order), positions.device)
+    cells = prey_cells(ids[PREY], order, tables)  # [4 cells, B]
     slot = _assign(predators, cells, tables)  # [4 pred, B]
     dest = cells.gather(0, slot)  # [4, B]
-    _, toward_prey = _toward_prey(predators, tables.around(ids[PREY]), tables)
+    _, toward_prey = step_into_prey(predators, tables.around(ids[PREY]), tables)
     obstacles = ids.unsqueeze(1)  # [5, 1, B]: the same for every predator
     if held_destination == "approach":  # the holder of a predator's destination stands in its own cell's stead
         obstacles = torch.where(obstacles == dest.unsqueeze(0), predators.unsqueeze(0), obstacles)  # [5, 4, B]
@@ -231,7 +231,7 @@ def _thesis_first_step(
 
     The table's step where no other predator that is an obstacle stands on a
     cell its search tested; elsewhere the table's step if it starts a shortest
-    path, else the first shortest step in the scan order (``place``: each move's place in it, ``_scan``).
+    path, else the first shortest step in the scan order (``place``: each move's place in it, ``scan``).
     """
     table = thesis_path_table(tables.size, predators.device)
     cells = tables.size * tables.size

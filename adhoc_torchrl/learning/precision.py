@@ -49,6 +49,7 @@ class LowPrecisionMLP(nn.Module):
         super().__init__()
         self.layers = nn.ModuleList(m.to(dtype) for m in net if isinstance(m, nn.Linear))
         self.dtype = dtype
+        self.fused_on_cpu = _fused_linear_available(dtype)  # decided once: the planner calls forward millions of times
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.device.type != "cpu":
@@ -60,7 +61,7 @@ class LowPrecisionMLP(nn.Module):
 
     def _layers(self, x: torch.Tensor) -> torch.Tensor:
         last = len(self.layers) - 1
-        if x.device.type == "cpu" and _fused_linear_available(self.dtype):
+        if self.fused_on_cpu and x.device.type == "cpu":
             fused = torch.ops.mkldnn._linear_pointwise
             for i, layer in enumerate(self.layers):
                 x = fused(x, layer.weight, layer.bias, "none" if i == last else "relu", [], "")
