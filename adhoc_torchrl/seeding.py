@@ -23,6 +23,7 @@ STREAMS: dict[str, int | None] = {
     "learner_weights": 31,  # the learned models' initial weights
     "learner_batches": 37,  # the learned models' batch order
     "torch_global": 41,  # torch's global RNG: DQN's weights and its epsilon-greedy module
+    "library": 43,  # the library agent's spawned teammate models: their batch order
 }
 
 

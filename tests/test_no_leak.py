@@ -142,6 +142,14 @@ def test_mcts_never_reads_the_true_rules_or_team(guard, tmp_path, world_model, r
     assert guard.outside["greedy"] > 0
 
 
+def test_the_library_agent_never_reads_the_true_rules_or_team(guard, tmp_path):
+    # its belief and spawns read the observed actions only, also across a team switch
+    results = play(tmp_path, "agent=mcts_library", "train.team_schedule=[[greedy,1],[aware,1]]")
+    assert not guard.inside, dict(guard.inside)
+    assert guard.searches > 0 and guard.outside["aware"] > 0
+    assert results["team"] == "greedy_then_aware"
+
+
 @pytest.mark.parametrize("team", ["greedy", "aware"])
 def test_guard_fires_for_plastic_on_its_true_team(guard, tmp_path, team):
     # plastic samples its teammates from the true team first, so the team's rule trips it.

@@ -47,7 +47,7 @@ def event_tags(run_dir):
     return tags
 
 
-@pytest.mark.parametrize("agent", ["handcoded", "random", "plastic", "plastic_nn", "mcts"])
+@pytest.mark.parametrize("agent", ["handcoded", "random", "plastic", "plastic_nn", "mcts", "mcts_library"])
 def test_end_to_end_run_directory(agent, tmp_path):
     results = run(compose_config(f"agent={agent}", *FAST), tmp_path, progress=False)
     assert [e["after_episodes"] for e in results["evaluations"]] == [1, 3]
@@ -58,6 +58,8 @@ def test_end_to_end_run_directory(agent, tmp_path):
     if results["learns"]:
         assert results["trained_episodes"] == 3
         assert {"train/steps", "time/episode_seconds", "loss/teammate", "loss/capture", "heldout/teammate/accuracy"} <= tags
+    if agent == "mcts_library":
+        assert {"library/models", "library/belief_0", "library/current", "library/spawned", "library/explained"} <= tags
 
 
 def test_interrupted_run_resumes_to_the_same_numbers(tmp_path, monkeypatch):

@@ -234,7 +234,7 @@ def test_the_readme_lists_every_tensorboard_tag_the_runs_write(tmp_path):
 
     written = set()
     for i, agent in enumerate((["agent=mcts"], ["agent=mcts", "learner.world_model=categorical"],
-                               ["agent=dqn", "agent.learning_starts=8"])):
+                               ["agent=dqn", "agent.learning_starts=8"], ["agent=mcts_library"])):
         cfg = compose_config(*agent, "world='5'", "eval.episodes=3", "planner.playouts=8", "world.max_steps=20",
                              "train.evaluate_after=[1,2]")
         run(cfg, tmp_path / str(i), progress=False)
@@ -243,6 +243,7 @@ def test_the_readme_lists_every_tensorboard_tag_the_runs_write(tmp_path):
     paragraph = readme[readme.index("- `tensorboard/`"):readme.index("HParams tab")]
     listed = set(re.findall(r"`([a-z_]+/[a-z_/<>N]+)`", paragraph))
     written = {re.sub(r"final/mean_after_\d+", "final/mean_after_<N>", tag) for tag in written}
+    written = {re.sub(r"library/belief_\d+", "library/belief_<i>", tag) for tag in written}
     assert written == listed, (written - listed, listed - written)
 
 

@@ -23,7 +23,7 @@ def train(*args, cwd, run="run"):
     [
         ("world=2", "world=2 is not available: choose one of 5, 10, 20"),
         ("team=nope", "team=nope is not available: choose one of aware, greedy"),
-        ("agent=nope", "agent=nope is not available: choose one of dqn, handcoded, mcts, plastic, plastic_nn, random"),
+        ("agent=nope", "agent=nope is not available: choose one of dqn, handcoded, mcts, mcts_library, plastic, plastic_nn, random"),
         ("eval.episodes=-5", "eval.episodes=-5 is invalid: must be an integer >= 1"),
         ("world.size=2", "world.size=2 is invalid: must be an integer >= 3"),
         ("planner.playouts=-5", "planner.playouts=-5 is invalid: must be an integer >= 1"),

@@ -1,6 +1,7 @@
 """The planning agents: UCT over the true rules and team (``plastic``), over the true
-rules and a learned teammate model (``plastic_nn``), or over learned world and
-teammate models (``mcts``, the thesis's agent)."""
+rules and a learned teammate model (``plastic_nn``), over learned world and
+teammate models (``mcts``, the thesis's agent), or over a learned world model and a
+library of learned teammate models (``mcts_library``)."""
 from __future__ import annotations
 
 from typing import Any
@@ -12,8 +13,10 @@ from tensordict.nn import TensorDictModuleBase
 from adhoc_torchrl.agents.base import AdHocAgent
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.learning.buffer import rollout_transitions
-from adhoc_torchrl.learning.config import LearnerConfig
-from adhoc_torchrl.learning.learner import OnlineLearner
+from adhoc_torchrl.learning.config import LearnerConfig, LibraryConfig
+from adhoc_torchrl.learning.learner import OnlineLearner, initial_models
+from adhoc_torchrl.learning.library import TeammateLibrary
+from adhoc_torchrl.learning.metrics import teammate_metrics
 from adhoc_torchrl.learning.precision import planner_models
 from adhoc_torchrl.planning.policy import MCTSPolicy
 from adhoc_torchrl.planning.simulators import learned_simulator, plastic_nn_simulator, plastic_simulator, team_rollout
@@ -33,8 +36,14 @@ class LearningAgent(AdHocAgent):
     def learn(self, rollout: TensorDictBase) -> dict[str, float]:
         """Score the models on the new episode before learning from it (held out), then learn."""
         episode = rollout_transitions(rollout)
-        held_out = self.learner.evaluate(episode)
-        return {**{f"heldout/{k}": v for k, v in held_out.items()}, **self.learner.learn(episode)}
+        held_out = self.held_out(episode)
+        return {**{f"heldout/{k}": v for k, v in held_out.items()}, **self.update(episode)}
+
+    def held_out(self, episode: TensorDictBase) -> dict[str, float]:
+        return self.learner.evaluate(episode)
+
+    def update(self, episode: TensorDictBase) -> dict[str, float]:
+        return self.learner.learn(episode)
 
     def state_dict(self) -> dict[str, Any]:
         return {**super().state_dict(), "learner": self.learner.state_dict()}
@@ -42,6 +51,30 @@ class LearningAgent(AdHocAgent):
     def load_state_dict(self, state: dict[str, Any]) -> None:
         super().load_state_dict(state)
         self.learner.load_state_dict(state["learner"])
+
+
+class LibraryAgent(LearningAgent):
+    """A planner over the learned world model and the library's most believed teammate
+    model; after each training episode the library updates its belief and assigns the
+    episode (``TeammateLibrary.observe``), and the world model learns from it."""
+
+    def __init__(self, policy, generator, learner: OnlineLearner, library: TeammateLibrary, epsilon: float):
+        super().__init__(policy, generator, learner, epsilon)
+        self.library = library
+
+    def held_out(self, episode: TensorDictBase) -> dict[str, float]:
+        # the teammate scores are the planning model's, before the library moves
+        return {**teammate_metrics(self.library.current.model, episode), **self.learner.evaluate(episode)}
+
+    def update(self, episode: TensorDictBase) -> dict[str, float]:
+        return {**self.library.observe(episode), **self.learner.learn(episode)}
+
+    def state_dict(self) -> dict[str, Any]:
+        return {**super().state_dict(), "library": self.library.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        self.library.load_state_dict(state["library"])
 
 
 def planner(cfg, simulator: Simulator, generator: torch.Generator, team_rollout: RolloutPolicy) -> MCTSPolicy:
@@ -59,7 +92,8 @@ def build_plastic(cfg, env: AdHocEnv) -> AdHocAgent:
 
 def _learning_planner(cfg, env: AdHocEnv, simulator_of) -> LearningAgent:
     generator = stream(cfg.seed, "agent", env.device)
-    learner = OnlineLearner(env.size, LearnerConfig.from_section(cfg.learner, "learner"), seed=int(cfg.seed))
+    learner = OnlineLearner(env.size, LearnerConfig.from_section(cfg.learner, "learner"), seed=int(cfg.seed),
+                            device=env.device)
     # the search runs the learner's models, or copies of them in planner.precision
     world, teammates = planner_models(cfg.planner.precision, learner.world_model, learner.teammate_model)
     policy = planner(cfg, simulator_of(world, teammates), generator, teammates.sample_as_team)
@@ -72,3 +106,19 @@ def build_plastic_nn(cfg, env: AdHocEnv) -> LearningAgent:
 
 def build_mcts(cfg, env: AdHocEnv) -> LearningAgent:
     return _learning_planner(cfg, env, learned_simulator)
+
+
+def build_mcts_library(cfg, env: AdHocEnv) -> LibraryAgent:
+    generator = stream(cfg.seed, "agent", env.device)
+    config = LearnerConfig.from_section(cfg.learner, "learner")
+    seed = int(cfg.seed)
+    learner = OnlineLearner(env.size, config, seed=seed, learn_teammates=False, device=env.device)
+    first, _ = initial_models(env.size, config, seed)  # mcts's teammate model, as it starts
+    first = first.to(env.device)
+    library = TeammateLibrary(
+        first, stream(seed, "learner_batches"), config, LibraryConfig.from_section(cfg.agent, "agent"),
+        cfg.planner.precision, stream(seed, "library"),
+    )
+    (world,) = planner_models(cfg.planner.precision, learner.world_model)
+    policy = planner(cfg, learned_simulator(world, library), generator, library.sample_as_team)
+    return LibraryAgent(policy, generator, learner, library, float(cfg.train.epsilon))

@@ -5,7 +5,7 @@ and what is allowed, before anything is written.
 Every setting's default and check lives in its dataclass (``settings.Settings``):
 ``WorldConfig``, ``TrainConfig``, ``EvalConfig``, ``LoggerConfig`` and ``RunConfig``
 here, ``PlannerConfig`` in ``planning/types.py``, ``LearnerConfig`` in
-``learning/config.py``, ``DQNConfig`` in ``agents/config.py`` and the team options in
+``learning/config.py`` (and ``LibraryConfig``), ``DQNConfig`` in ``agents/config.py`` and the team options in
 ``envs/options.py``: all torch-free, so a command line is checked before torch loads. ``register``
 stores their defaults in Hydra's ConfigStore, where ``conf/`` picks them up;
 ``python train.py --cfg job`` prints the whole composed config.
@@ -22,7 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 from adhoc_torchrl.agents.config import DQNConfig
 from adhoc_torchrl.envs.options import MIN_SIZE, TEAM_OPTIONS, team_keywords
 from adhoc_torchrl.experiment.checkpoint import flat_config
-from adhoc_torchrl.learning.config import LearnerConfig
+from adhoc_torchrl.learning.config import LearnerConfig, LibraryConfig
 from adhoc_torchrl.planning.types import PlannerConfig
 from adhoc_torchrl.seeding import MAX_SEED
 from adhoc_torchrl.settings import Settings, flag, integer, integer_or, integers, number, text
@@ -193,9 +193,12 @@ def defaults(cls: type[Settings]) -> dict:
     return values
 
 
+AGENT_SETTINGS = {"dqn": DQNConfig, "mcts_library": LibraryConfig}  # the agents with settings of their own, under agent.*
+
+
 def register() -> None:
     """Store every default in Hydra's ConfigStore: ``run_settings`` (config.yaml's base),
-    ``agent/dqn_settings`` and ``team/<name>_settings`` (the group files' bases).
+    ``agent/<name>_settings`` and ``team/<name>_settings`` (the group files' bases).
 
     The nodes are plain (untyped) so that a bad value reaches ``validate`` and its
     one-line message rather than a typed merge error."""
@@ -203,7 +206,8 @@ def register() -> None:
     run = defaults(RunConfig) | {section: defaults(cls) for section, cls in SECTIONS.items()}
     run["world"]["size"] = "???"  # the world group sets it
     store.store(name="run_settings", node=run)
-    store.store(group="agent", name="dqn_settings", node=defaults(DQNConfig))
+    for agent, settings in AGENT_SETTINGS.items():
+        store.store(group="agent", name=f"{agent}_settings", node=defaults(settings))
     for team, options in TEAM_OPTIONS.items():
         store.store(group="team", name=f"{team}_settings", node=defaults(options))
 
@@ -238,8 +242,8 @@ def validate(cfg: DictConfig, known_agents, known_teams) -> None:
         RunConfig(**{f.name: cfg[f.name] for f in fields(RunConfig)})
         for section, settings in SECTIONS.items():
             settings.from_section(OmegaConf.to_container(cfg[section], resolve=True), section)
-        if cfg.agent.name == "dqn":
-            DQNConfig.from_section(OmegaConf.to_container(cfg.agent, resolve=True), "agent")
+        if cfg.agent.name in AGENT_SETTINGS:
+            AGENT_SETTINGS[cfg.agent.name].from_section(OmegaConf.to_container(cfg.agent, resolve=True), "agent")
     except ValueError as error:
         raise ConfigError(str(error)) from None
 

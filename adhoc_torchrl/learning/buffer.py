@@ -48,7 +48,8 @@ def rollout_transitions(rollout: TensorDictBase) -> TensorDict:
 
 
 def make_transition_buffer(
-    capacity: int = 100_000, batch_size: int = 64, generator: torch.Generator | None = None
+    capacity: int = 100_000, batch_size: int = 64, generator: torch.Generator | None = None,
+    device: torch.device | str = "cpu",
 ) -> TensorDictReplayBuffer:
     """A buffer whose iteration is one shuffled epoch over what it holds.
 
@@ -59,8 +60,21 @@ def make_transition_buffer(
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ValueError(f"{name}={value!r} is invalid: must be a positive integer")
     return TensorDictReplayBuffer(
-        storage=LazyTensorStorage(capacity),
+        storage=LazyTensorStorage(capacity, device=device),  # where the models learn
         sampler=SamplerWithoutReplacement(drop_last=False),
         batch_size=batch_size,
         generator=generator,
     )
+
+
+def buffer_contents(buffer: TensorDictReplayBuffer) -> TensorDict | None:
+    """What ``buffer`` holds, for a checkpoint: a copy (a view would save all the storage), or None."""
+    stored = len(buffer)
+    return buffer[:stored].clone() if stored else None
+
+
+def restore_buffer(buffer: TensorDictReplayBuffer, contents: TensorDict | None) -> None:
+    """Make ``buffer`` hold exactly ``contents`` (``buffer_contents``'s answer)."""
+    buffer.empty()
+    if contents is not None:
+        buffer.extend(contents)

@@ -6,18 +6,65 @@ or over that episode alone (``data="episode"``, the thesis text's variant).
 """
 from __future__ import annotations
 
-from typing import Iterator
+from typing import Iterable, Iterator, Sequence
 
 import torch
 from tensordict import TensorDictBase
+from torchrl.data import TensorDictReplayBuffer
+from torchrl.objectives import LossModule
 
-from adhoc_torchrl.learning.buffer import make_transition_buffer, rollout_transitions
+from adhoc_torchrl.learning.buffer import buffer_contents, make_transition_buffer, restore_buffer, rollout_transitions
 from adhoc_torchrl.learning.losses import TeammateLoss, make_world_model_loss
-from adhoc_torchrl.learning.metrics import model_metrics
+from adhoc_torchrl.learning.metrics import teammate_metrics, world_metrics
 from adhoc_torchrl.learning.config import LearnerConfig
-from adhoc_torchrl.learning.models import TeammateModel, make_world_model
+from adhoc_torchrl.learning.models import CategoricalWorldModel, TeammateModel, WorldModel, make_world_model
 from adhoc_torchrl.envs.rules import check_size
 from adhoc_torchrl.seeding import stream, stream_seed
+
+
+def epoch_batches(
+    config: LearnerConfig, buffer: TensorDictReplayBuffer, episode: TensorDictBase, generator: torch.Generator
+) -> Iterator[TensorDictBase]:
+    """One pass over the data ``config.data`` names: the buffer (shuffled by its own
+    sampler) or the new episode alone (shuffled with ``generator``)."""
+    if config.data == "buffer":
+        yield from buffer
+        return
+    order = torch.randperm(episode.shape[0], generator=generator)
+    for start in range(0, episode.shape[0], config.batch_size):
+        yield episode[order[start : start + config.batch_size]]
+
+
+def fit(
+    losses: Sequence[LossModule], optimizer: torch.optim.Optimizer, epochs: Iterable[Iterable[TensorDictBase]]
+) -> dict[str, float]:
+    """Adam steps on the summed ``losses``, one per batch of each epoch: -> the mean of
+    each loss over the steps (``loss/<name>``) and ``data/updates``."""
+    totals: dict[str, float] = {}
+    steps = 0
+    for batches in epochs:
+        for batch in batches:
+            values = losses[0](batch)
+            for loss in losses[1:]:
+                values.update(loss(batch))
+            optimizer.zero_grad()
+            sum(values.values()).backward()
+            optimizer.step()
+            for key, value in values.items():
+                totals[key] = totals.get(key, 0.0) + value.item()
+            steps += 1
+    return {**{f"loss/{key.removeprefix('loss_')}": total / steps for key, total in totals.items()}, "data/updates": float(steps)}
+
+
+def initial_models(size: int, config: LearnerConfig, seed: int) -> tuple[TeammateModel, WorldModel | CategoricalWorldModel]:
+    """The teammate and world models with their initial weights, from the run seed's
+    ``learner_weights`` stream (the global RNG is left as it was)."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(stream_seed(seed, "learner_weights"))
+        teammate_model = TeammateModel(size, config.hidden, config.teammate_model)
+        world_model = make_world_model(config.world_model, size, config.hidden)
+    return teammate_model, world_model
+
 
 class OnlineLearner:
     """The teammate and world models, their losses, one Adam, and the buffer.
@@ -26,30 +73,28 @@ class OnlineLearner:
     the same as one Adam each. Everything random (initial weights, batch
     order) comes from the run seed's ``learner_weights`` and ``learner_batches``
     streams; the global RNG is left as it was.
+
+    The models and the buffer live on ``device`` (the env's); the weights are drawn
+    on the CPU, so they are the same on any device.
+
+    With ``learn_teammates=False`` it learns the world model alone (the library
+    agent keeps its teammate models itself; its world model starts as the others' do).
     """
 
-    def __init__(self, size: int, config: LearnerConfig | None = None, seed: int = 0):
+    def __init__(self, size: int, config: LearnerConfig | None = None, seed: int = 0, learn_teammates: bool = True,
+                 device: torch.device | str = "cpu"):
         self.size = check_size(size)
         self.config = config or LearnerConfig()
-        with torch.random.fork_rng(devices=[]):
-            torch.manual_seed(stream_seed(seed, "learner_weights"))
-            self.teammate_model = TeammateModel(size, self.config.hidden, self.config.teammate_model)
-            self.world_model = make_world_model(self.config.world_model, size, self.config.hidden)
-        self.teammate_loss = TeammateLoss(self.teammate_model)
+        teammate_model, self.world_model = (m.to(device) for m in initial_models(size, self.config, seed))
+        self.teammate_model = teammate_model if learn_teammates else None
+        self.teammate_loss = TeammateLoss(teammate_model) if learn_teammates else None
         self.world_loss = make_world_model_loss(self.world_model, self.config.capture_weight)
-        params = [*self.teammate_model.parameters(), *self.world_model.parameters()]
+        self.losses = [loss for loss in (self.teammate_loss, self.world_loss) if loss is not None]
+        params = [*(teammate_model.parameters() if learn_teammates else ()), *self.world_model.parameters()]
         self.optimizer = torch.optim.Adam(params, lr=self.config.lr)
         self.generator = stream(seed, "learner_batches")
-        self.buffer = make_transition_buffer(self.config.capacity, self.config.batch_size, self.generator)
+        self.buffer = make_transition_buffer(self.config.capacity, self.config.batch_size, self.generator, device)
         self.episodes = 0
-
-    def _batches(self, episode: TensorDictBase) -> Iterator[TensorDictBase]:
-        if self.config.data == "buffer":
-            yield from self.buffer  # one shuffled pass
-            return
-        order = torch.randperm(episode.shape[0], generator=self.generator)
-        for start in range(0, episode.shape[0], self.config.batch_size):
-            yield episode[order[start : start + self.config.batch_size]]
 
     def observe(self, rollout: TensorDictBase) -> dict[str, float]:
         """Learn from one finished episode (an ``AdHocEnv`` rollout): -> mean losses and counts."""
@@ -61,45 +106,33 @@ class OnlineLearner:
             raise ValueError("rollout holds no transitions: nothing to learn from")
         self.buffer.extend(episode)
         self.episodes += 1
-        totals: dict[str, float] = {}
-        steps = 0
-        for _ in range(self.config.epochs):
-            for batch in self._batches(episode):
-                losses = self.teammate_loss(batch).update(self.world_loss(batch))
-                loss = sum(losses.values())
-                self.optimizer.zero_grad()
-                loss.backward()
-                self.optimizer.step()
-                for key, value in losses.items():
-                    totals[key] = totals.get(key, 0.0) + value.item()
-                steps += 1
-        metrics = {f"loss/{key.removeprefix('loss_')}": total / steps for key, total in totals.items()}
-        metrics.update({"data/transitions": float(len(self.buffer)), "data/updates": float(steps)})
-        return metrics
+        epochs = (epoch_batches(self.config, self.buffer, episode, self.generator) for _ in range(self.config.epochs))
+        return {**fit(self.losses, self.optimizer, epochs), "data/transitions": float(len(self.buffer))}
 
     def evaluate(self, transitions: TensorDictBase) -> dict[str, float]:
-        """Model metrics on held-out transitions (see ``model_metrics``)."""
-        return model_metrics(self.teammate_model, self.world_model, transitions)
+        """Model metrics on held-out transitions (``teammate_metrics``, ``world_metrics``)."""
+        metrics = world_metrics(self.world_model, transitions)
+        if self.teammate_model is not None:
+            metrics = {**teammate_metrics(self.teammate_model, transitions), **metrics}
+        return metrics
 
     def state_dict(self) -> dict:
         """Everything that moves, the buffer's transitions included: resuming from
         it continues exactly where the learner stood."""
-        stored = len(self.buffer)
         return {
-            "teammate_model": self.teammate_model.state_dict(),
+            "teammate_model": None if self.teammate_model is None else self.teammate_model.state_dict(),
             "world_model": self.world_model.state_dict(),
             "optimizer": self.optimizer.state_dict(),
-            "transitions": self.buffer[:stored].clone() if stored else None,  # a copy: a view would save all the storage
+            "transitions": buffer_contents(self.buffer),
             "generator": self.generator.get_state(),
             "episodes": self.episodes,
         }
 
     def load_state_dict(self, state: dict) -> None:
-        self.teammate_model.load_state_dict(state["teammate_model"])
+        if self.teammate_model is not None:
+            self.teammate_model.load_state_dict(state["teammate_model"])
         self.world_model.load_state_dict(state["world_model"])
         self.optimizer.load_state_dict(state["optimizer"])
-        self.buffer.empty()
-        if state["transitions"] is not None:
-            self.buffer.extend(state["transitions"])
+        restore_buffer(self.buffer, state["transitions"])
         self.generator.set_state(state["generator"])
         self.episodes = int(state["episodes"])

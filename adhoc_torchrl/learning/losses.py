@@ -65,7 +65,8 @@ class _WorldModelLoss(LossModule):
         if not capture_weight > 0:
             raise ValueError(f"capture_weight={capture_weight!r} is invalid: must be > 0")
         self.world_model = world_model
-        self.register_buffer("capture_weight", torch.tensor(float(capture_weight)))
+        device = next(world_model.parameters()).device
+        self.register_buffer("capture_weight", torch.tensor(float(capture_weight), device=device))
 
     @property
     def in_keys(self) -> list[NestedKey]:

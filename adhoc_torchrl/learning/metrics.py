@@ -11,13 +11,22 @@ from adhoc_torchrl.learning.models import CategoricalWorldModel, TeammateModel, 
 
 
 @torch.no_grad()
-def model_metrics(
-    teammate_model: TeammateModel, world_model: WorldModel | CategoricalWorldModel, transitions: TensorDictBase
-) -> dict[str, float]:
-    """Scores on ``transitions`` (buffer layout, batch [n]).
+def teammate_metrics(teammate_model: TeammateModel, transitions: TensorDictBase) -> dict[str, float]:
+    """teammate/accuracy, teammate/log_likelihood on ``transitions`` (buffer layout,
+    batch [n]): top-1 hit rate and mean log probability of the teammates' observed
+    actions."""
+    log_probs = teammate_model.logits(transitions.get("positions")).log_softmax(-1)  # [n, 3, 4]
+    actions = transitions.get(("next", "teammate_action"))  # [n, 3]
+    return {
+        "teammate/accuracy": (log_probs.argmax(-1) == actions).float().mean().item(),
+        "teammate/log_likelihood": log_probs.gather(-1, actions.unsqueeze(-1)).mean().item(),
+    }
 
-    - teammate/accuracy, teammate/log_likelihood: top-1 hit rate and mean log
-      probability of the teammates' observed actions.
+
+@torch.no_grad()
+def world_metrics(world_model: WorldModel | CategoricalWorldModel, transitions: TensorDictBase) -> dict[str, float]:
+    """The world model's scores on ``transitions`` (buffer layout, batch [n]).
+
     - world/predator_exact, world/prey_exact: share of transitions whose
       most likely predicted next cells are exactly right, for all four
       predators / for the prey; world/repaired: share of predictions that
@@ -25,17 +34,12 @@ def model_metrics(
     - capture/accuracy on the observed next states; capture/recall on the
       captures among them (absent when there are none).
     """
-    positions = transitions.get("positions")
     next_positions = transitions.get(("next", "positions"))
-    actions = transitions.get(("next", "teammate_action"))  # [n, 3]
-    log_probs = teammate_model.logits(positions).log_softmax(-1)  # [n, 3, 4]
-    predicted, repaired = world_model.most_likely_next(positions, transitions.get("joint_action"))
+    predicted, repaired = world_model.most_likely_next(transitions.get("positions"), transitions.get("joint_action"))
     exact = (predicted == next_positions).all(-1)  # [n, 5]
     truth = transitions.get(("next", "terminated")).reshape(-1)
     verdict = world_model.capture_head.captured(next_positions)
     metrics = {
-        "teammate/accuracy": (log_probs.argmax(-1) == actions).float().mean().item(),
-        "teammate/log_likelihood": log_probs.gather(-1, actions.unsqueeze(-1)).mean().item(),
         "world/predator_exact": exact[:, 1:].all(-1).float().mean().item(),
         "world/prey_exact": exact[:, 0].float().mean().item(),
         "world/repaired": repaired.float().mean().item(),

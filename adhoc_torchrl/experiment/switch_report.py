@@ -1,0 +1,198 @@
+"""The team-switch experiment's figure and numbers, from its run directories.
+
+    python -m adhoc_torchrl.experiment.switch_report RUN_OR_SWEEP_DIR ... [--out DIR]
+
+Reads each run's ``results.json`` and TensorBoard events below the directories given:
+runs under ``train.team_schedule`` (the switched agents) and runs with one team (fresh
+agents, which start with a team a switched run meets later). For every switch, at
+episode ``E`` to team ``T``, a switched run has recovered at the first checkpoint after
+``E`` whose mean steps lie at or under the reference's interval top. The reference is
+the run's own last checkpoint with ``T`` before ``E`` where it met ``T`` before (back to
+its level), else the final checkpoint of a fresh run with ``T`` in the same world (the
+level a new agent reaches with that team). A fresh run's own recovery is the first of
+its checkpoints under its final interval's top: the count it is compared with.
+
+Writes ``switch.md`` (one row per run and switch: recovery in episodes; the world
+model's held-out exact-next-state share over the ``WINDOW`` episodes before and after
+the switch; the spawns) and ``switch.png`` (scores by checkpoint, with the fresh runs
+drawn from the switch on; the world model's held-out accuracy; the library's belief).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+WINDOW = 10  # episodes either side of a switch for the world model's accuracy, and the curves' moving average
+
+
+class SwitchReportError(ValueError):
+    """Nothing to report; the message is one line."""
+
+
+def scalars(run_dir: Path) -> dict[str, dict[int, float]]:
+    """Every scalar tag the run wrote to TensorBoard: tag -> {step: value}."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tags: dict[str, dict[int, float]] = {}
+    for events in sorted((run_dir / "tensorboard").glob("events.out.tfevents.*")):
+        accumulator = EventAccumulator(str(events), size_guidance={"scalars": 0})
+        accumulator.Reload()
+        for tag in accumulator.Tags()["scalars"]:
+            tags.setdefault(tag, {}).update({e.step: e.value for e in accumulator.Scalars(tag)})
+    return tags
+
+
+def load_run(results_path: Path) -> dict:
+    results = json.loads(results_path.read_text())
+    schedule = results["config"]["train"].get("team_schedule") or []
+    switches, start = [], 0
+    for (team, episodes), (following, _) in zip(schedule, schedule[1:]):
+        start += int(episodes)
+        switches.append((start, str(following)))
+    return {
+        "name": results_path.parent.name, "agent": results["agent"], "world": int(results["world"]),
+        "team": results["team"], "first_team": str(schedule[0][0]) if schedule else results["team"],
+        "switches": switches, "evaluations": results["evaluations"], "scalars": scalars(results_path.parent),
+    }
+
+
+def recovered_after(evaluations: list[dict], start: int, ceiling: float) -> int | None:
+    """Episodes after ``start`` to the first checkpoint after it scoring at or under ``ceiling``."""
+    for e in sorted(evaluations, key=lambda e: e["after_episodes"]):
+        if e["after_episodes"] > start and e["mean"] <= ceiling:
+            return e["after_episodes"] - start
+    return None
+
+
+def window_mean(series: dict[int, float], first: int, last: int) -> float | None:
+    values = [v for step, v in series.items() if first <= step <= last]
+    return sum(values) / len(values) if values else None
+
+
+def switch_rows(runs: list[dict]) -> list[dict]:
+    fresh = {(r["world"], r["team"]): r for r in runs if not r["switches"]}
+    rows = []
+    for run in runs:
+        if not run["switches"]:
+            final = max(run["evaluations"], key=lambda e: e["after_episodes"])
+            rows.append({"run": run["name"], "agent": run["agent"], "switch": f"fresh with {run['team']}",
+                         "reference": final["high"], "recovery": recovered_after(run["evaluations"], 0, final["high"])})
+            continue
+        met = {run["first_team"]: 0}
+        world = run["scalars"].get("heldout/world/predator_exact", {})
+        spawned = run["scalars"].get("library/spawned", {})
+        for episode, team in run["switches"]:
+            if team in met:
+                before = [e for e in run["evaluations"] if e.get("team") == team and e["after_episodes"] <= episode]
+                reference = max(before, key=lambda e: e["after_episodes"])["high"] if before else None
+            else:
+                other = fresh.get((run["world"], team))
+                reference = max(other["evaluations"], key=lambda e: e["after_episodes"])["high"] if other else None
+            met[team] = episode
+            rows.append({
+                "run": run["name"], "agent": run["agent"], "switch": f"to {team} after {episode}",
+                "reference": reference,
+                "recovery": None if reference is None else recovered_after(run["evaluations"], episode, reference),
+                "world_before": window_mean(world, episode - WINDOW + 1, episode),
+                "world_after": window_mean(world, episode + 1, episode + WINDOW),
+                "spawns": sum(v for s, v in spawned.items() if episode < s <= episode + 2 * WINDOW) if spawned else None,
+            })
+    return rows
+
+
+def _show(value, digits: int = 3) -> str:
+    if value is None:
+        return "-"
+    return f"{value:.{digits}f}" if isinstance(value, float) else str(value)
+
+
+def markdown(rows: list[dict]) -> str:
+    lines = ["| run | agent | switch | reference (steps) | recovered after (episodes) | world exact before | after | spawns |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        recovery = "not by the last checkpoint" if r["recovery"] is None and r["reference"] is not None else _show(r["recovery"])
+        lines.append(f"| {r['run']} | {r['agent']} | {r['switch']} | {_show(r['reference'], 2)} | {recovery} | "
+                     f"{_show(r.get('world_before'))} | {_show(r.get('world_after'))} | {_show(r.get('spawns'), 0)} |")
+    return "\n".join(lines) + "\n"
+
+
+def moving_average(series: dict[int, float]) -> tuple[list[int], list[float]]:
+    steps = sorted(series)
+    values = [series[s] for s in steps]
+    averaged = [sum(values[max(0, i - WINDOW + 1) : i + 1]) / (i + 1 - max(0, i - WINDOW + 1)) for i in range(len(values))]
+    return steps, averaged
+
+
+def figure(runs: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    switched = [r for r in runs if r["switches"]]
+    library = [r for r in switched if any(t.startswith("library/belief_") for t in r["scalars"])]
+    fig, axes = plt.subplots(1, 2 + bool(library), figsize=(5.2 * (2 + bool(library)), 3.8))
+    scores, world_ax = axes[0], axes[1]
+    first_switch = {r["world"]: r["switches"][0] for r in switched}
+    for run in runs:
+        evaluations = sorted(run["evaluations"], key=lambda e: e["after_episodes"])
+        offset, label = 0, run["name"]
+        if not run["switches"] and run["world"] in first_switch and first_switch[run["world"]][1] == run["team"]:
+            offset, label = first_switch[run["world"]][0], f"{run['name']}: fresh, drawn from the switch"
+        xs = [e["after_episodes"] + offset for e in evaluations]
+        line = scores.plot(xs, [e["mean"] for e in evaluations], marker="o", ms=3, label=label)[0]
+        scores.fill_between(xs, [e["low"] for e in evaluations], [e["high"] for e in evaluations], alpha=0.15,
+                            color=line.get_color())
+        if run["switches"]:
+            world_ax.plot(*moving_average(run["scalars"].get("heldout/world/predator_exact", {})), label=run["name"])
+    for ax in axes:
+        for episode, team in switched[0]["switches"] if switched else []:
+            ax.axvline(episode, color="grey", ls="--", lw=0.8)
+            ax.text(episode, 1.0, f" {team}", transform=ax.get_xaxis_transform(), fontsize="x-small", va="top")
+        ax.set_xlabel("training episodes")
+    scores.set_ylabel("steps to capture (90% interval)")
+    scores.legend(fontsize="x-small")
+    world_ax.set_ylabel(f"world model: held-out exact next state\n(moving mean of {WINDOW} episodes)")
+    world_ax.legend(fontsize="x-small")
+    if library:
+        belief_ax = axes[2]
+        for run in library:
+            beliefs = sorted((t for t in run["scalars"] if t.startswith("library/belief_")), key=lambda t: int(t.split("_")[-1]))
+            for tag in beliefs:
+                series = run["scalars"][tag]
+                belief_ax.plot(sorted(series), [series[s] for s in sorted(series)], label=f"{run['name']}: model {tag.split('_')[-1]}")
+        belief_ax.set_ylabel("belief in each teammate model")
+        belief_ax.set_ylim(-0.02, 1.02)
+        belief_ax.legend(fontsize="x-small")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="adhoc-switch-report", description=__doc__.splitlines()[0])
+    parser.add_argument("dirs", type=Path, nargs="+", help="run or sweep directories")
+    parser.add_argument("--out", type=Path, default=None, help="where to write (default: the first directory)")
+    args = parser.parse_args(argv)
+    try:
+        paths = sorted(p for d in args.dirs for p in d.rglob("results.json"))
+        runs = [load_run(p) for p in paths]
+        if not any(r["switches"] for r in runs):
+            raise SwitchReportError(f"no run under {', '.join(map(str, args.dirs))} has a train.team_schedule")
+    except (SwitchReportError, OSError, KeyError, json.JSONDecodeError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    out = args.out or args.dirs[0]
+    out.mkdir(parents=True, exist_ok=True)
+    table = markdown(switch_rows(runs))
+    (out / "switch.md").write_text(table)
+    figure(runs, out / "switch.png")
+    print(table)
+    print(f"wrote {out / 'switch.md'} and {out / 'switch.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,60 @@
+"""The switch report's recoveries and world-model windows, on runs written by hand."""
+from __future__ import annotations
+
+import json
+
+import pytest
+from torch.utils.tensorboard import SummaryWriter
+
+from adhoc_torchrl.experiment.switch_report import main, switch_rows, load_run
+
+
+def write_run(path, agent, team, schedule, evaluations, scalars):
+    path.mkdir(parents=True)
+    rows = [{"after_episodes": a, "team": t, "mean": m, "low": m - 1, "high": m + 1} for a, t, m in evaluations]
+    results = {"agent": agent, "team": team, "world": 5, "evaluations": rows,
+               "config": {"train": {"team_schedule": schedule}}}
+    (path / "results.json").write_text(json.dumps(results))
+    writer = SummaryWriter(str(path / "tensorboard"))
+    for tag, series in scalars.items():
+        for step, value in series.items():
+            writer.add_scalar(tag, value, step)
+    writer.close()
+
+
+@pytest.fixture
+def runs(tmp_path):
+    schedule = [["greedy", 20], ["aware", 20], ["greedy", 10]]
+    world = {step: (0.8 if step <= 20 else 0.6) for step in range(1, 51)}
+    write_run(tmp_path / "switched", "mcts_library", "greedy_then_aware_then_greedy", schedule,
+              [(20, "greedy", 10.0), (25, "aware", 9.0), (30, "aware", 7.5), (40, "aware", 7.0), (45, "greedy", 12.0),
+               (50, "greedy", 10.5)],
+              {"heldout/world/predator_exact": world, "library/spawned": {22: 1.0, 44: 0.0},
+               "library/belief_0": {s: 0.5 for s in range(1, 51)}})
+    write_run(tmp_path / "fresh", "mcts", "aware", [], [(5, "aware", 12.0), (10, "aware", 8.0), (20, "aware", 7.0)], {})
+    return tmp_path
+
+
+def test_recovery_is_counted_to_the_right_reference(runs):
+    rows = {(r["run"], r["switch"]): r for r in switch_rows([load_run(p) for p in sorted(runs.rglob("results.json"))])}
+    fresh = rows[("fresh", "fresh with aware")]
+    assert fresh["reference"] == 8.0 and fresh["recovery"] == 10  # under its own final top (7 + 1) at episode 10
+    to_aware = rows[("switched", "to aware after 20")]
+    assert to_aware["reference"] == 8.0 and to_aware["recovery"] == 10  # a new team: the fresh agent's level
+    back = rows[("switched", "to greedy after 40")]
+    assert back["reference"] == 11.0 and back["recovery"] == 10  # a team met before: its own level then (10 + 1)
+    assert to_aware["world_before"] == pytest.approx(0.8) and to_aware["world_after"] == pytest.approx(0.6)
+    assert to_aware["spawns"] == 1 and back["spawns"] == 0
+
+
+def test_the_command_writes_the_table_and_the_figure(runs, capsys):
+    assert main([str(runs), "--out", str(runs / "out")]) == 0
+    table = (runs / "out" / "switch.md").read_text()
+    assert "| switched | mcts_library | to aware after 20 | 8.00 | 10 |" in table
+    assert (runs / "out" / "switch.png").stat().st_size > 10_000
+
+
+def test_runs_without_a_switch_are_one_line(tmp_path, capsys):
+    write_run(tmp_path / "fresh", "mcts", "aware", [], [(5, "aware", 12.0)], {})
+    assert main([str(tmp_path)]) == 2
+    assert capsys.readouterr().err.strip().count("\n") == 0
