@@ -172,7 +172,7 @@ def figure(runs: list[dict], path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="adhoc-switch-report", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m adhoc_torchrl.experiment.switch_report", description=__doc__.splitlines()[0])
     parser.add_argument("dirs", type=Path, nargs="+", help="run or sweep directories")
     parser.add_argument("--out", type=Path, default=None, help="where to write (default: the first directory)")
     args = parser.parse_args(argv)
