@@ -30,7 +30,9 @@ def runs(tmp_path):
               [(20, "greedy", 10.0), (25, "aware", 9.0), (30, "aware", 7.5), (40, "aware", 7.0), (45, "greedy", 12.0),
                (50, "greedy", 10.5)],
               {"heldout/world/predator_exact": world, "library/spawned": {22: 1.0, 44: 0.0},
-               "library/belief_0": {s: 0.5 for s in range(1, 51)}})
+               "library/current": {s: float(22 < s <= 41) for s in range(1, 51)},
+               "library/belief_0": {s: 0.99 if s <= 22 else 0.01 if s <= 40 else 0.5 if s == 41 else 0.95
+                                    for s in range(1, 51)}})
     write_run(tmp_path / "fresh", "mcts", "aware", [], [(5, "aware", 12.0), (10, "aware", 8.0), (20, "aware", 7.0)], {})
     return tmp_path
 
@@ -45,6 +47,7 @@ def test_recovery_is_counted_to_the_right_reference(runs):
     assert back["reference"] == 11.0 and back["recovery"] == 10  # a team met before: its own level then (10 + 1)
     assert to_aware["world_before"] == pytest.approx(0.8) and to_aware["world_after"] == pytest.approx(0.6)
     assert to_aware["spawns"] == 1 and back["spawns"] == 0
+    assert back["recognised"] == 2 and to_aware["recognised"] is None  # greedy's model, above 0.9 at episode 42
 
 
 def test_the_command_writes_the_table_and_the_figure(runs, capsys):

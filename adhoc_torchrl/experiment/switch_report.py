@@ -14,7 +14,8 @@ its checkpoints under its final interval's top: the count it is compared with.
 
 Writes ``switch.md`` (one row per run and switch: recovery in episodes; the world
 model's held-out exact-next-state share over the ``WINDOW`` episodes before and after
-the switch; the spawns) and ``switch.png`` (scores by checkpoint, with the fresh runs
+the switch; the library's spawns in the new team's phase and, back to a team met
+before, the episodes until its belief in that team's model is above 0.9) and ``switch.png`` (scores by checkpoint, with the fresh runs
 drawn from the switch on; the world model's held-out accuracy; the library's belief).
 """
 from __future__ import annotations
@@ -83,7 +84,15 @@ def switch_rows(runs: list[dict]) -> list[dict]:
         met = {run["first_team"]: 0}
         world = run["scalars"].get("heldout/world/predator_exact", {})
         spawned = run["scalars"].get("library/spawned", {})
-        for episode, team in run["switches"]:
+        current = run["scalars"].get("library/current", {})
+        ends = [e for e, _ in run["switches"]][1:] + [max(world, default=0)]
+        for (episode, team), end in zip(run["switches"], ends):
+            recognised = None
+            if team in met and current:
+                # the model planned with when this team last played, and when the belief in it is back above 0.9
+                model = int(current.get(episode_before(met, team, run["switches"]), -1))
+                belief = run["scalars"].get(f"library/belief_{model}", {})
+                recognised = next((s - episode for s in sorted(belief) if episode < s <= end and belief[s] > 0.9), None)
             if team in met:
                 before = [e for e in run["evaluations"] if e.get("team") == team and e["after_episodes"] <= episode]
                 reference = max(before, key=lambda e: e["after_episodes"])["high"] if before else None
@@ -97,9 +106,18 @@ def switch_rows(runs: list[dict]) -> list[dict]:
                 "recovery": None if reference is None else recovered_after(run["evaluations"], episode, reference),
                 "world_before": window_mean(world, episode - WINDOW + 1, episode),
                 "world_after": window_mean(world, episode + 1, episode + WINDOW),
-                "spawns": sum(v for s, v in spawned.items() if episode < s <= episode + 2 * WINDOW) if spawned else None,
+                "spawns": sum(v for s, v in spawned.items() if episode < s <= end) if spawned else None,
+                "recognised": recognised,
             })
     return rows
+
+
+def episode_before(met: dict[str, int], team: str, switches: list[tuple[int, str]]) -> int:
+    """The last training episode ``team`` played before its latest return: the end of its
+    previous phase (``met`` holds each team's latest start)."""
+    starts = sorted([0, *(e for e, _ in switches)])
+    later = [s for s in starts if s > met[team]]
+    return later[0] if later else met[team]
 
 
 def _show(value, digits: int = 3) -> str:
@@ -109,12 +127,13 @@ def _show(value, digits: int = 3) -> str:
 
 
 def markdown(rows: list[dict]) -> str:
-    lines = ["| run | agent | switch | reference (steps) | recovered after (episodes) | world exact before | after | spawns |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["| run | agent | switch | reference (steps) | recovered after (episodes) | world exact before | after | "
+             "spawns | belief > 0.9 after (episodes) |", "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         recovery = "not by the last checkpoint" if r["recovery"] is None and r["reference"] is not None else _show(r["recovery"])
         lines.append(f"| {r['run']} | {r['agent']} | {r['switch']} | {_show(r['reference'], 2)} | {recovery} | "
-                     f"{_show(r.get('world_before'))} | {_show(r.get('world_after'))} | {_show(r.get('spawns'), 0)} |")
+                     f"{_show(r.get('world_before'))} | {_show(r.get('world_after'))} | {_show(r.get('spawns'), 0)} | "
+                     f"{_show(r.get('recognised'))} |")
     return "\n".join(lines) + "\n"
 
 
