@@ -155,17 +155,19 @@ def figure(runs: list[dict], path: Path) -> None:
     fig, axes = plt.subplots(1, 2 + bool(library), figsize=(5.2 * (2 + bool(library)), 3.8))
     scores, world_ax = axes[0], axes[1]
     first_switch = {r["world"]: r["switches"][0] for r in switched}
+    colour = {run["name"]: f"C{i % 10}" for i, run in enumerate(runs)}  # one colour a run on every panel
     for run in runs:
         evaluations = sorted(run["evaluations"], key=lambda e: e["after_episodes"])
         offset, label = 0, run["name"]
         if not run["switches"] and run["world"] in first_switch and first_switch[run["world"]][1] == run["team"]:
             offset, label = first_switch[run["world"]][0], f"{run['name']}: fresh, drawn from the switch"
         xs = [e["after_episodes"] + offset for e in evaluations]
-        line = scores.plot(xs, [e["mean"] for e in evaluations], marker="o", ms=3, label=label)[0]
+        scores.plot(xs, [e["mean"] for e in evaluations], marker="o", ms=3, label=label, color=colour[run["name"]])
         scores.fill_between(xs, [e["low"] for e in evaluations], [e["high"] for e in evaluations], alpha=0.15,
-                            color=line.get_color())
+                            color=colour[run["name"]])
         if run["switches"]:
-            world_ax.plot(*moving_average(run["scalars"].get("heldout/world/predator_exact", {})), label=run["name"])
+            world_ax.plot(*moving_average(run["scalars"].get("heldout/world/predator_exact", {})), label=run["name"],
+                          color=colour[run["name"]])
     for ax in axes:
         for episode, team in switched[0]["switches"] if switched else []:
             ax.axvline(episode, color="grey", ls="--", lw=0.8)
