@@ -1,5 +1,5 @@
 """agent=mcts_library: its belief, its spawn rule, recognising a team met before, its
-checkpoint, and that until it spawns a model it learns and plays exactly as mcts."""
+checkpoint, and that until it refuses an episode it learns and plays exactly as mcts."""
 from __future__ import annotations
 
 import math
@@ -102,7 +102,7 @@ def test_a_saved_library_continues_exactly(tmp_path):
         assert all(torch.equal(p, q) for p, q in zip(a.model.parameters(), b.model.parameters()))
 
 
-def test_until_it_spawns_the_library_agent_is_mcts(tmp_path):
+def test_until_it_refuses_an_episode_the_library_agent_is_mcts(tmp_path):
     small = ("world='5'", "eval.episodes=6", "world.max_steps=30", "planner.playouts=32", "train.evaluate_after=[4]",
              "logger.tensorboard=false")
     runs = {}

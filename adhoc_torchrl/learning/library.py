@@ -121,8 +121,8 @@ class TeammateLibrary:
     assigns each episode to a model or spawns one (module docstring).
 
     ``first`` is the first model (the single-model agent's initial weights, so that
-    until a spawn the library agent learns and plays as ``mcts`` does); spawned
-    models draw their batch order from ``generator``.
+    until the first refused episode the library agent learns and plays as ``mcts``
+    does); spawned models draw their batch order from ``generator``.
     """
 
     def __init__(
