@@ -59,6 +59,11 @@ def load_run(results_path: Path) -> dict:
     }
 
 
+def latest(evaluations: list[dict]) -> dict:
+    """The evaluation of the last checkpoint."""
+    return max(evaluations, key=lambda e: e["after_episodes"])
+
+
 def recovered_after(evaluations: list[dict], start: int, ceiling: float) -> int | None:
     """Episodes after ``start`` to the first checkpoint after it scoring at or under ``ceiling``."""
     for e in sorted(evaluations, key=lambda e: e["after_episodes"]):
@@ -77,7 +82,7 @@ def switch_rows(runs: list[dict]) -> list[dict]:
     rows = []
     for run in runs:
         if not run["switches"]:
-            final = max(run["evaluations"], key=lambda e: e["after_episodes"])
+            final = latest(run["evaluations"])
             rows.append({"run": run["name"], "agent": run["agent"], "switch": f"fresh with {run['team']}",
                          "reference": final["high"], "recovery": recovered_after(run["evaluations"], 0, final["high"])})
             continue
@@ -95,10 +100,10 @@ def switch_rows(runs: list[dict]) -> list[dict]:
                 recognised = next((s - episode for s in sorted(belief) if episode < s <= end and belief[s] > 0.9), None)
             if team in met:
                 before = [e for e in run["evaluations"] if e.get("team") == team and e["after_episodes"] <= episode]
-                reference = max(before, key=lambda e: e["after_episodes"])["high"] if before else None
+                reference = latest(before)["high"] if before else None
             else:
                 other = fresh.get((run["world"], team))
-                reference = max(other["evaluations"], key=lambda e: e["after_episodes"])["high"] if other else None
+                reference = latest(other["evaluations"])["high"] if other else None
             met[team] = episode
             rows.append({
                 "run": run["name"], "agent": run["agent"], "switch": f"to {team} after {episode}",

@@ -133,7 +133,6 @@ class TeammateLibrary:
         self.entries = [LibraryEntry(first, config, first_batches, precision)]
         self.belief = torch.ones(1)
         self.unexplained: list[TensorDictBase] = []  # the latest episodes, in a row, that no model accepted
-        self.spawned = 0
 
     @property
     def current(self) -> LibraryEntry:
@@ -153,7 +152,6 @@ class TeammateLibrary:
         model = copy.deepcopy(source.model)
         entry = LibraryEntry(model, self.config, torch.Generator().manual_seed(batches_seed), self.precision)
         self.entries.append(entry)
-        self.spawned += 1
         return entry
 
     def observe(self, episode: TensorDictBase) -> dict[str, float]:
@@ -207,17 +205,14 @@ class TeammateLibrary:
             "belief": self.belief.clone(),
             "unexplained": [episode.clone() for episode in self.unexplained],
             "generator": self.generator.get_state(),
-            "spawned": self.spawned,
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore a library, first rebuilding the models spawned after this one's start."""
-        self.generator.set_state(state["generator"])  # reset below: the spawns replay nothing random
         while len(self.entries) < len(state["entries"]):
-            self._spawn(self.entries[0])  # the weights are loaded next
+            self._spawn(self.entries[0])  # its weights, streams and buffer are loaded next
         for entry, saved in zip(self.entries, state["entries"]):
             entry.load_state_dict(saved)
         self.belief = state["belief"].clone()
         self.unexplained = list(state["unexplained"])
-        self.generator.set_state(state["generator"])
-        self.spawned = int(state["spawned"])
+        self.generator.set_state(state["generator"])  # after the rebuilding spawns, which drew from it

@@ -36,6 +36,7 @@ from adhoc_torchrl.learning.features import (
     teammate_features,
 )
 from adhoc_torchrl.envs.torus import NUM_MOVES, torus_tables
+from adhoc_torchrl.learning.config import TEAMMATE_MODEL_KINDS
 from adhoc_torchrl.envs.rules import NUM_ENTITIES, NUM_PREDATORS, check_size
 
 
@@ -119,9 +120,6 @@ class PerSlotMLP(nn.Module):
         return self.nets[0](x)
 
 
-TEAMMATE_MODELS = ("shared", "per_slot")
-
-
 class TeammateModel(TensorDictModuleBase):
     """Distribution of each teammate's action, from its own view (features.teammate_features).
 
@@ -136,8 +134,8 @@ class TeammateModel(TensorDictModuleBase):
 
     def __init__(self, size: int, hidden: int = 128, slots: str = "shared"):
         super().__init__()
-        if slots not in TEAMMATE_MODELS:
-            raise ValueError(f"teammate model {slots!r} is unknown: choose one of {', '.join(TEAMMATE_MODELS)}")
+        if slots not in TEAMMATE_MODEL_KINDS:
+            raise ValueError(f"teammate model {slots!r} is unknown: choose one of {', '.join(TEAMMATE_MODEL_KINDS)}")
         self.size = check_size(size)
         self.hidden = hidden
         self.slots = slots
