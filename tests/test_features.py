@@ -69,6 +69,28 @@ def test_relabelling_predators_permutes_rows_only(seed, size, perm):
         assert sorted(map(tuple, old[1:].tolist())) == sorted(map(tuple, new[1:].tolist()))  # same offsets
 
 
+def reference_view(cells: list[tuple[int, int]], viewer: int, size: int) -> list[int]:
+    """Predator ``viewer``'s row, one state at a time in plain Python (the spec's words)."""
+    def offset(src, dst):
+        return [((d - s + (size - 1) // 2) % size) - (size - 1) // 2 for s, d in zip(src, dst)]
+    me = cells[1 + viewer]
+    others = sorted((q for q in range(4) if q != viewer),
+                    key=lambda q: (sum(map(abs, offset(me, cells[1 + q]))), q))
+    return offset(me, cells[0]) + [v for q in others for v in offset(me, cells[1 + q])]
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), size=st.sampled_from([3, 4, 5, 6, 10, 11, 20, 56]))
+def test_rows_match_a_one_state_reference(seed, size):
+    # crowded starts (many equal distances) and spread ones, every predator's row
+    g = torch.Generator().manual_seed(seed)
+    positions = torch.cat((sample_start_positions(64, min(size, 4), g), sample_start_positions(64, size, g)))
+    features = predator_features(positions, size)
+    for b in range(0, 128, 7):
+        cells = [tuple(c) for c in positions[b].tolist()]
+        assert features[b].long().tolist() == [reference_view(cells, v, size) for v in range(4)]
+
+
 def test_state_features_and_one_hot():
     assert state_features(THESIS).tolist() == [[0, 2, 0, 0, 4, 2, 4, 4, 2, 2]]
     one_hot = joint_action_one_hot(torch.tensor([[0, 3, 1, 2]]))

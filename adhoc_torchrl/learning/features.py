@@ -6,10 +6,12 @@ ready for a network, except the integer targets.
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import torch
 import torch.nn.functional as F
 
-from adhoc_torchrl.envs.torus import NUM_MOVES, deltas, signed_offset
+from adhoc_torchrl.envs.torus import NUM_MOVES, deltas, signed_offset, torus_tables
 from adhoc_torchrl.envs.rules import NUM_ENTITIES, NUM_PREDATORS, PREY
 
 TEAMMATE_FEATURES = 8
@@ -17,6 +19,13 @@ STATE_FEATURES = 2 * NUM_ENTITIES
 JOINT_ACTION_FEATURES = NUM_PREDATORS * NUM_MOVES
 CAPTURE_FEATURES = 2 * NUM_PREDATORS
 DISPLACEMENTS = NUM_MOVES + 1  # up, down, left, right, stay: the rows of torus.DELTAS
+
+
+@lru_cache(maxsize=None)
+def _others_on(device: torch.device) -> torch.Tensor:
+    """[4, 3] long: for each predator, the other three in index order."""
+    others = [[q for q in range(NUM_PREDATORS) if q != p] for p in range(NUM_PREDATORS)]
+    return torch.tensor(others, device=device)
 
 
 def predator_features(positions: torch.Tensor, size: int, viewers: slice = slice(None)) -> torch.Tensor:
@@ -27,17 +36,38 @@ def predator_features(positions: torch.Tensor, size: int, viewers: slice = slice
     the other three predators nearest first (ties: lower index). Nothing in it
     names a predator, so relabelling teammates permutes rows and nothing else,
     which is what lets one network serve every (homogeneous) teammate.
+
+    The planner asks this of every simulated step, so it is computed with the
+    batch innermost (every op on contiguous rows, not on pairs) and the three
+    others ordered by a three-element sorting network on packed integer keys
+    (distance, index, offset) rather than by ``sort``: twice as fast, the same numbers.
     """
-    predators = positions[..., PREY + 1 :, :]  # [..., 4, 2]
-    seen = predators[..., viewers, :]  # [..., V, 2]
-    to_prey = signed_offset(seen, positions[..., PREY : PREY + 1, :], size)  # [..., V, 2]
-    to_others = signed_offset(seen.unsqueeze(-2), predators.unsqueeze(-3), size)  # [..., V from, 4 to, 2]
-    distance = to_others.abs().sum(-1)  # [..., V, 4]; |signed offset| is the axis distance
-    own = torch.eye(NUM_PREDATORS, dtype=torch.bool, device=positions.device)[viewers]  # [V, 4]
-    distance = distance.masked_fill(own, 4 * size)  # oneself sorts last and is cut off
-    order = distance.sort(dim=-1, stable=True).indices[..., : NUM_PREDATORS - 1]  # [..., V, 3]
-    nearest = torch.gather(to_others, -2, order.unsqueeze(-1).expand(*order.shape, 2))  # [..., V, 3, 2]
-    return torch.cat((to_prey, nearest.flatten(-2)), dim=-1).float()
+    leading, device = positions.shape[:-2], positions.device
+    coords = positions.reshape(-1, NUM_ENTITIES, 2).permute(1, 2, 0).contiguous()  # [5, 2, M]
+    ahead = coords + (size - 1)  # a raw difference from here indexes torus_tables' offsets
+    table = torus_tables(size, device).offsets
+
+    def signed(gap: torch.Tensor) -> torch.Tensor:
+        return table.index_select(0, gap.view(-1)).view(gap.shape)
+
+    others = _others_on(device)[viewers]  # [V, 3]
+    seen = coords[PREY + 1 :][viewers]  # [V, 2, M]
+    to_prey = signed(ahead[PREY] - seen)  # [V, 2, M]
+    targets = ahead[PREY + 1 :].index_select(0, others.view(-1)).view(*others.shape, *coords.shape[1:])  # [V, 3, 2, M]
+    to_others = signed(targets - seen.unsqueeze(1))  # [V, 3, 2, M]
+
+    bits = (2 * size).bit_length()  # an offset + N lies in [0, 2N]
+    dx, dy = (to_others + size).unbind(2)  # [V, 3, M] each
+    key = (((to_others.abs().sum(2) * NUM_PREDATORS + others.unsqueeze(-1)) << bits | dx) << bits) | dy
+    k0, k1, k2 = key.unbind(1)  # keys are distinct: the index breaks distance ties
+    low, high = torch.minimum(k0, k1), torch.maximum(k0, k1)
+    middle, last = torch.minimum(high, k2), torch.maximum(high, k2)
+    ordered = torch.stack((torch.minimum(low, middle), torch.maximum(low, middle), last), 1)  # [V, 3, M]
+    field = (1 << bits) - 1
+    nearest = torch.stack(((ordered >> bits) & field, ordered & field), 2) - size  # [V, 3, 2, M]
+    features = torch.cat((to_prey, nearest.flatten(1, 2)), 1)  # [V, 8, M]
+    return features.permute(2, 0, 1).to(torch.float32, memory_format=torch.contiguous_format).view(
+        *leading, -1, TEAMMATE_FEATURES)
 
 
 def teammate_features(positions: torch.Tensor, size: int) -> torch.Tensor:

@@ -18,6 +18,8 @@ conflict repair, so they stay in one module (past 250 lines).
 """
 from __future__ import annotations
 
+import itertools
+
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
@@ -73,6 +75,21 @@ def clashes(cells: torch.Tensor) -> torch.Tensor:
     """Which entities share their cell with another: flat cell ids [..., 5] -> [..., 5] bool."""
     same = cells.unsqueeze(-1) == cells.unsqueeze(-2)  # [..., 5, 5]
     return same.sum(-1) > 1
+
+
+_ENTITY_PAIRS = tuple(itertools.combinations(range(NUM_ENTITIES), 2))
+
+
+def any_clash(cells: torch.Tensor) -> torch.Tensor:
+    """Whether any two entities share a cell: flat cell ids [..., 5] -> [...] bool.
+
+    ``clashes(cells).any(-1)``, as ten column comparisons: several times cheaper
+    than the [..., 5, 5] table, and the sampler asks it of every simulated step.
+    """
+    clash = cells[..., 0] == cells[..., 1]
+    for i, j in _ENTITY_PAIRS[1:]:
+        clash |= cells[..., i] == cells[..., j]
+    return clash
 
 
 def resolve_conflicts(cells: torch.Tensor, proposed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -231,10 +248,18 @@ class _PursuitWorldModel(TensorDictModuleBase):
         output = self.raw_output(tensordict.get("positions"), tensordict.get("joint_action"))
         return tensordict.set(self.out_keys[0], output)
 
-    def _settle(self, cells: torch.Tensor, proposed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Clashing entities sent back to their cells: flat cell ids [..., 5] ->
-        (next positions [..., 5, 2], repaired [...])."""
-        next_cells, repaired = resolve_conflicts(cells, proposed)
+    def _settle(
+        self, cells: torch.Tensor, proposed: torch.Tensor, rows: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Clashing entities sent back to their cells: flat cell ids [B, 5] ->
+        (next positions [B, 5, 2], repaired [B]). ``rows`` ([K] indices), where
+        given, are the only worlds that may clash: the others are valid as proposed."""
+        if rows is None:
+            next_cells, repaired = resolve_conflicts(cells, proposed)
+        else:
+            next_cells, repaired = proposed, torch.zeros(proposed.shape[:-1], dtype=torch.bool, device=cells.device)
+            if rows.numel():
+                next_cells[rows], repaired[rows] = resolve_conflicts(cells[rows], proposed[rows])
         return torus_tables(self.size, cells.device).cells(next_cells), repaired
 
     def _sample_proposal(
@@ -339,16 +364,18 @@ class CategoricalWorldModel(_PursuitWorldModel):
         tables = torus_tables(self.size, positions.device)
         cells = tables.ids(positions)  # [B, 5]
         proposed = tables.step(cells, sample_categorical(probs, generator))
-        bad = clashes(proposed).any(-1).nonzero().squeeze(-1)  # [K] worlds to redraw
+        bad = any_clash(proposed).nonzero().squeeze(-1)  # [K] worlds to redraw
         if bad.numel() and self.max_redraws:
             # All redraws of the clashing worlds at once, the first valid one kept: the
             # law of redrawing one at a time, without a loop of small ops and syncs.
             redraws = tables.step(cells[bad], sample_categorical(probs[bad], generator, self.max_redraws))  # [R, K, 5]
-            valid = ~clashes(redraws).any(-1)  # [R, K]
-            valid[-1] = True  # none valid: the last draw, repaired below
+            valid = ~any_clash(redraws)  # [R, K]
+            still = bad[~valid.any(0)]  # [K'] worlds with no valid redraw: the last one, repaired below
+            valid[-1] = True
             first = valid.to(torch.uint8).argmax(0, keepdim=True)  # [1, K]
             proposed[bad] = redraws.gather(0, first.unsqueeze(-1).expand(1, *redraws.shape[1:])).squeeze(0)
-        return self._settle(cells, proposed)
+            bad = still
+        return self._settle(cells, proposed, bad)
 
 
 WORLD_MODELS: dict[str, type[_PursuitWorldModel]] = {"mse": WorldModel, "categorical": CategoricalWorldModel}
