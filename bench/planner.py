@@ -10,7 +10,7 @@ teammate model, trained for 10 epochs on 200 random-play episodes of up to
 - ``b1``: one state at a time, as ``MCTSPolicy`` searches it (root parallelism);
 - ``b100/1``: 100 states in one search, one tree each, amortised per decision;
 - ``b100``: 100 states as ``MCTSPolicy`` searches them (``parallel_batch // 100``
-  trees each), amortised;
+  trees each), amortised, the fastest of 3 searches (the speed targets' figure);
 - the learned simulator twice: ``learned fp32`` (the networks as trained:
   the settings of the release before ``planner.precision``) and ``learned bf16``
   (the planner's bfloat16 copies, ``planner.precision=bf16``), same models,
@@ -74,10 +74,14 @@ def greedy_play_states(count: int, size: int, seed: int) -> torch.Tensor:
 
 
 def seconds(fn, repeat: int = 1) -> float:
-    start = time.perf_counter()
+    """The fastest of ``repeat`` calls of ``fn``: on a shared machine the others are
+    slowed by other work (and the first by oneDNN building kernels for new shapes)."""
+    best = float("inf")
     for _ in range(repeat):
+        start = time.perf_counter()
         fn()
-    return (time.perf_counter() - start) / repeat
+        best = min(best, time.perf_counter() - start)
+    return best
 
 
 def per_state_floor(simulator, size: int, models=None, batches=(256, 1024, 4096, 16384)) -> float:
@@ -96,7 +100,7 @@ def per_state_floor(simulator, size: int, models=None, batches=(256, 1024, 4096,
                             world.capture_head.logits(states))
         with torch.no_grad():
             step()  # warm-up
-            best = min(best, seconds(step, repeat=3) / batch)
+            best = min(best, seconds(step, repeat=5) / batch)
     return best
 
 
@@ -131,10 +135,8 @@ def bench(name: str, simulator, models, size: int, states: torch.Tensor, config:
     one_tree = {}
     row["b100/1"] = 1e3 * seconds(lambda: one_tree.setdefault("a", uct_search(simulator, states, config, g(1)))) / batch
     counted = Counted(simulator)
-    policy_run = {}
-    row["b100"] = 1e3 * seconds(
-        lambda: policy_run.setdefault("r", uct_search(counted, states, config, g(2), trees=trees_b100))
-    ) / batch
+    policy_run = {"r": uct_search(counted, states, config, g(2), trees=trees_b100)}  # also counts its steps
+    row["b100"] = 1e3 * seconds(lambda: uct_search(simulator, states, config, g(2), trees=trees_b100), repeat=3) / batch
     row["floor"] = 1e3 * counted.steps * per_state_floor(simulator, size, models) / batch
 
     reference = uct_search(simulator, states, config, g(4)).action

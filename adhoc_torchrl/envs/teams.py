@@ -34,12 +34,18 @@ TeamPolicy = Callable[[torch.Tensor, int, "torch.Generator | None"], torch.Tenso
 
 
 @lru_cache(maxsize=None)
+def _opposite_on(device: torch.device) -> torch.Tensor:
+    """``OPPOSITE`` on ``device``, copied there once (the teams run inside every search)."""
+    return OPPOSITE.to(device)
+
+
+@lru_cache(maxsize=None)
 def scan(cell_order: tuple[int, ...], device: torch.device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """The scan order as tensors [4] each: the move from the prey to each scanned
     cell, the move from each scanned cell back to the prey, each move's place in the scan."""
     order = torch.tensor(cell_order, device=device)
     place = torch.empty_like(order).scatter_(0, order, torch.arange(NUM_MOVES, device=device))
-    return order, OPPOSITE.to(device).index_select(0, order), place.to(torch.int16)
+    return order, _opposite_on(device).index_select(0, order), place.to(torch.int16)
 
 
 def prey_cells(prey: torch.Tensor, order: torch.Tensor, tables: TorusTables) -> torch.Tensor:
@@ -61,7 +67,7 @@ def step_into_prey(predators: torch.Tensor, around: torch.Tensor, tables: TorusT
     """
     hits = around.unsqueeze(1) == predators.unsqueeze(0)  # [4 cells, 4 pred, B]
     cell = torch.where(hits, tables.directions.view(-1, 1, 1), NUM_MOVES).amin(0)  # [4 pred, B]; 4 = not adjacent
-    into = OPPOSITE.to(cell.device).index_select(0, cell.reshape(-1).long()).view(cell.shape)
+    into = _opposite_on(cell.device).index_select(0, cell.reshape(-1).long()).view(cell.shape)
     return cell < NUM_MOVES, into
 
 
