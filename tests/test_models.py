@@ -11,6 +11,7 @@ from play import random_play
 from adhoc_torchrl.learning.models import (
     TeammateModel,
     WorldModel,
+    any_clash,
     clashes,
     make_world_model,
     resolve_conflicts,
@@ -113,6 +114,16 @@ def test_conflicts_are_sent_back_until_none_remain():
     assert torch.equal(fixed, expected) and repaired.tolist() == [True]
     untouched, repaired = resolve_conflicts(positions, positions)
     assert torch.equal(untouched, positions) and repaired.tolist() == [False]
+
+
+def test_any_clash_is_whether_some_entity_clashes():
+    # cells from 6 ids: most worlds have a shared cell, some none; leading dims as the redraws have
+    cells = torch.randint(6, (8, 300, 5), generator=torch.Generator().manual_seed(0))
+    expected = clashes(cells).any(-1)
+    assert 0 < int(expected.sum()) < expected.numel()
+    assert torch.equal(any_clash(cells), expected)
+    one_pair = torch.tensor([[0, 1, 2, 3, 4], [0, 1, 2, 3, 0], [9, 1, 2, 1, 4]])
+    assert any_clash(one_pair).tolist() == [False, True, True]
 
 
 # ---- learning ----------------------------------------------------------------------------

@@ -40,7 +40,7 @@ def predator_features(positions: torch.Tensor, size: int, viewers: slice = slice
     The planner asks this of every simulated step, so it is computed with the
     batch innermost (every op on contiguous rows, not on pairs) and the three
     others ordered by a three-element sorting network on packed integer keys
-    (distance, index, offset) rather than by ``sort``: twice as fast, the same numbers.
+    (distance, index, offset) rather than by ``sort``: 1.7x faster, the same numbers.
     """
     leading, device = positions.shape[:-2], positions.device
     coords = positions.reshape(-1, NUM_ENTITIES, 2).permute(1, 2, 0).contiguous()  # [5, 2, M]
