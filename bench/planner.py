@@ -135,7 +135,7 @@ def bench(name: str, simulator, models, size: int, states: torch.Tensor, config:
     one_tree = {}
     row["b100/1"] = 1e3 * seconds(lambda: one_tree.setdefault("a", uct_search(simulator, states, config, g(1)))) / batch
     counted = Counted(simulator)
-    policy_run = {"r": uct_search(counted, states, config, g(2), trees=trees_b100)}  # also counts its steps
+    policy_result = uct_search(counted, states, config, g(2), trees=trees_b100)  # also counts its steps
     row["b100"] = 1e3 * seconds(lambda: uct_search(simulator, states, config, g(2), trees=trees_b100), repeat=3) / batch
     row["floor"] = 1e3 * counted.steps * per_state_floor(simulator, size, models) / batch
 
@@ -143,7 +143,7 @@ def bench(name: str, simulator, models, size: int, states: torch.Tensor, config:
     b1_config = uct_search(simulator, states, config, g(5), trees=trees_b1).action
     agree = lambda result: 100.0 * float((result == reference).double().mean())  # noqa: E731
     row["agree 1-tree"] = agree(one_tree["a"].action)
-    row[f"agree b100 ({trees_b100} trees)"] = agree(policy_run["r"].action)
+    row[f"agree b100 ({trees_b100} trees)"] = agree(policy_result.action)
     row[f"agree b1 ({trees_b1} trees)"] = agree(b1_config)
     return row
 

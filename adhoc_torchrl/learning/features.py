@@ -11,7 +11,7 @@ from functools import lru_cache
 import torch
 import torch.nn.functional as F
 
-from adhoc_torchrl.envs.torus import NUM_MOVES, deltas, signed_offset, torus_tables
+from adhoc_torchrl.envs.torus import NUM_MOVES, deltas, signed_offset
 from adhoc_torchrl.envs.rules import NUM_ENTITIES, NUM_PREDATORS, PREY
 
 TEAMMATE_FEATURES = 8
@@ -44,17 +44,11 @@ def predator_features(positions: torch.Tensor, size: int, viewers: slice = slice
     """
     leading, device = positions.shape[:-2], positions.device
     coords = positions.reshape(-1, NUM_ENTITIES, 2).permute(1, 2, 0).contiguous()  # [5, 2, M]
-    ahead = coords + (size - 1)  # a raw difference from here indexes torus_tables' offsets
-    table = torus_tables(size, device).offsets
-
-    def signed(gap: torch.Tensor) -> torch.Tensor:
-        return table.index_select(0, gap.view(-1)).view(gap.shape)
-
     others = _others_on(device)[viewers]  # [V, 3]
     seen = coords[PREY + 1 :][viewers]  # [V, 2, M]
-    to_prey = signed(ahead[PREY] - seen)  # [V, 2, M]
-    targets = ahead[PREY + 1 :].index_select(0, others.view(-1)).view(*others.shape, *coords.shape[1:])  # [V, 3, 2, M]
-    to_others = signed(targets - seen.unsqueeze(1))  # [V, 3, 2, M]
+    to_prey = signed_offset(seen, coords[PREY], size)  # [V, 2, M]
+    targets = coords[PREY + 1 :].index_select(0, others.view(-1)).view(*others.shape, *coords.shape[1:])  # [V, 3, 2, M]
+    to_others = signed_offset(seen.unsqueeze(1), targets, size)  # [V, 3, 2, M]
 
     bits = (2 * size).bit_length()  # an offset + N lies in [0, 2N]
     dx, dy = (to_others + size).unbind(2)  # [V, 3, M] each
