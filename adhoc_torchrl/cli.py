@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import logging
 import os
-import signal
 import sys
 from pathlib import Path
 
@@ -20,7 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from adhoc_torchrl.envs.options import TEAM_OPTIONS
 from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, CheckpointError, resumable
-from adhoc_torchrl.experiment.signals import Terminated
+from adhoc_torchrl.experiment.signals import Terminated, hold_interrupt, interrupt_if_pressed, release_interrupt
 from adhoc_torchrl.experiment.config import (
     CONFIG_PACKAGE, ConfigError, check_command_line, check_group_overrides, group_options, quote_group_values,
     torch_threads, validate,
@@ -32,25 +31,6 @@ AGENTS = group_options("agent")  # the registry's names (agents/registry.py; a t
 TEAMS = list(TEAM_OPTIONS)
 
 log = logging.getLogger("train")
-
-# Ctrl-C during Hydra's start-up of a single run is held until the run's own code starts:
-# Hydra's config reader, interrupted mid-read, fails with an error of its own and a traceback.
-_held_interrupt = {"armed": False, "pressed": False}
-
-
-def _hold_interrupt(signum, frame) -> None:
-    _held_interrupt["pressed"] = True
-
-
-def _release_interrupt() -> None:
-    """Give Ctrl-C back its usual effect; one pressed while held stops the run now."""
-    if not _held_interrupt["armed"]:
-        return
-    _held_interrupt["armed"] = False
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    if _held_interrupt["pressed"]:
-        raise KeyboardInterrupt
-
 
 def run_dir_given(argv: list[str]) -> Path | None:
     """The ``hydra.run.dir=`` of a single run's command line, if any."""
@@ -74,7 +54,6 @@ def describe(cfg: DictConfig, evaluation: dict, learns: bool) -> str:
 
 @hydra.main(config_path=CONFIG_PACKAGE, config_name="config", version_base=None)
 def main(cfg: DictConfig) -> None:
-    _release_interrupt()
     os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")  # TorchRL's INFO lines (read when it loads) would break the bar
     try:
         validate(cfg, AGENTS, TEAMS)
@@ -86,6 +65,7 @@ def main(cfg: DictConfig) -> None:
     try:
         from adhoc_torchrl.experiment.protocol import run
 
+        release_interrupt()  # held (a single run) while Hydra starts and torch loads
         if resumable(cfg, run_dir):
             log.info(f"the run in {run_dir} is complete: nothing to do")
             return
@@ -148,9 +128,15 @@ def preflight(argv: list[str]) -> str | None:
 
 def train() -> None:
     """The ``adhoc-train`` command (and ``python train.py``): one run, or a sweep with -m."""
+    hold_interrupt()
+    sweep = any(arg in ("-m", "--multirun") for arg in sys.argv[1:])
     try:
         sys.argv[1:] = resume_arguments(sys.argv[1:])
         done = preflight(sys.argv[1:])
+        if sweep:  # the launcher takes Ctrl-C from here on: each job keeps its checkpoint
+            release_interrupt()
+        else:
+            interrupt_if_pressed()
     except (ConfigError, CheckpointError) as error:
         sys.exit(f"error: {error}")
     except KeyboardInterrupt:
@@ -159,13 +145,9 @@ def train() -> None:
     if done:
         print(done)
         sys.exit(0)
-    sweep = any(arg in ("-m", "--multirun") for arg in sys.argv[1:])
     if sweep:  # an interrupted parallel sweep's worker semaphores are cleaned up, not worth a warning
         os.environ.setdefault("PYTHONWARNINGS", "ignore:resource_tracker:UserWarning")
     sys.argv[1:] = quote_group_values(sys.argv[1:])
-    if not sweep and signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not where Ctrl-C is ignored
-        _held_interrupt["armed"] = True
-        signal.signal(signal.SIGINT, _hold_interrupt)
     try:
         main()
     except KeyboardInterrupt:  # inside Hydra: before a run began, or a sweep's launcher while its jobs ran

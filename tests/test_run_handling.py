@@ -329,3 +329,17 @@ def test_progress_json_says_how_far_the_run_and_its_evaluation_are(tmp_path, mon
     assert under_way[-1]["ended"] == 6  # the last step of the evaluation ends the last episode
     assert told[-1] == {"episode": 0, "episodes": 0, "evaluated": [1, 2], "schedule": [1, 2], "complete": True,
                         "evaluating": None}
+
+
+def test_ctrl_c_that_hydras_clean_up_turns_into_another_error_is_still_an_interrupt(monkeypatch):
+    from adhoc_torchrl.experiment import config
+
+    def interrupted_read(*overrides):
+        try:
+            raise KeyboardInterrupt  # Ctrl-C mid-read
+        finally:
+            raise UnboundLocalError("cannot access local variable 'f' where it is not associated with a value")
+
+    monkeypatch.setattr(config, "compose_config", interrupted_read)
+    with pytest.raises(KeyboardInterrupt):
+        config.check_command_line(["agent=mcts"], ["mcts"], ["aware"])
