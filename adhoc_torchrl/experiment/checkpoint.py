@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 from typing import Any, BinaryIO, Callable
 
-from adhoc_torchrl.experiment.signals import interrupt_behind
+from adhoc_torchrl.experiment.signals import reraise_interrupt
 
 CHECKPOINT = "checkpoint.pt"
 RUN_FORMAT = "adhoc_torchrl.run"
@@ -86,8 +86,7 @@ def load_run_checkpoint(path: Path, config: dict) -> dict[str, Any]:
     try:
         state = torch.load(path, map_location="cpu", weights_only=False)
     except Exception as error:  # damaged files raise several types
-        if (interrupt := interrupt_behind(error)) is not None:
-            raise interrupt from None
+        reraise_interrupt(error)
         reason = str(error).splitlines()[0] if str(error) else type(error).__name__
         raise CheckpointError(f"checkpoint {path} is corrupt or truncated: {reason}") from None
     if not isinstance(state, dict) or state.get("format") != RUN_FORMAT:

@@ -22,7 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 from adhoc_torchrl.agents.config import DQNConfig
 from adhoc_torchrl.envs.options import MIN_SIZE, TEAM_OPTIONS, team_keywords
 from adhoc_torchrl.experiment.checkpoint import flat_config
-from adhoc_torchrl.experiment.signals import interrupt_behind
+from adhoc_torchrl.experiment.signals import reraise_interrupt
 from adhoc_torchrl.learning.config import LearnerConfig, LibraryConfig
 from adhoc_torchrl.planning.types import PlannerConfig
 from adhoc_torchrl.seeding import MAX_SEED
@@ -299,8 +299,7 @@ def check_command_line(argv: list[str], known_agents, known_teams) -> list[DictC
         try:
             cfg = compose_config(*job)
         except Exception as error:  # Hydra and OmegaConf raise several types for a bad override
-            if (interrupt := interrupt_behind(error)) is not None:
-                raise interrupt from None
+            reraise_interrupt(error)
             raise ConfigError(_unknown_key(error, job)) from None
         validate(cfg, known_agents, known_teams)
         configs.append(cfg)

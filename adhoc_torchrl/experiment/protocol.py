@@ -28,7 +28,7 @@ from adhoc_torchrl.experiment.checkpoint import (
 )
 from adhoc_torchrl.experiment.config import team_at, torch_threads
 from adhoc_torchrl.experiment.evaluation import Unfinished, evaluation_start_states, play_episodes, summarize
-from adhoc_torchrl.experiment.signals import interrupt_behind, sigterm_as_interrupt
+from adhoc_torchrl.experiment.signals import reraise_interrupt, sigterm_as_interrupt
 from adhoc_torchrl.seeding import evaluation_seed, stream_seed
 
 def make_env(cfg: DictConfig, batch_size: int) -> AdHocEnv:
@@ -108,8 +108,7 @@ class Experiment:
             try:
                 saved = torch.load(path, weights_only=False)
             except Exception as error:  # only a snapshot: the evaluation starts over
-                if (interrupt := interrupt_behind(error)) is not None:
-                    raise interrupt from None
+                reraise_interrupt(error)
                 print(f"warning: {path} is unreadable ({type(error).__name__}); the evaluation starts over", file=sys.stderr)
         if saved is not None and saved.get("after_episodes") == after_episodes:
             resume, earlier = Unfinished(**saved["unfinished"]), saved["seconds"]

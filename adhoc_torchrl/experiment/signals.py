@@ -13,7 +13,7 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM (a cluster's pre-emption): stops the run like Ctrl-C, told apart by its exit code."""
 
 
-_held = {"armed": False, "pressed": False}
+_held = {"pressed": False}  # Ctrl-C pressed while held; held = our handler is installed
 
 
 def _note_interrupt(signum, frame) -> None:
@@ -24,38 +24,36 @@ def hold_interrupt() -> None:
     """Hold Ctrl-C until ``release_interrupt``: interrupted mid-import, a library can be left
     half-loaded and fail later with an error of its own (numpy: an endless recursion), and
     Hydra's config reader with a traceback. Left alone where Ctrl-C is ignored or held."""
-    if _held["armed"] or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
-        return
-    _held.update(armed=True, pressed=False)
-    signal.signal(signal.SIGINT, _note_interrupt)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        _held["pressed"] = False
+        signal.signal(signal.SIGINT, _note_interrupt)
 
 
 def interrupt_if_pressed() -> None:
     """Stop now if Ctrl-C was pressed while held (it stays held otherwise)."""
-    if _held["armed"] and _held["pressed"]:
+    if _held["pressed"]:
         release_interrupt()
 
 
 def release_interrupt() -> None:
     """Give Ctrl-C back its usual effect; one pressed while held stops the program now."""
-    if not _held["armed"]:
+    if signal.getsignal(signal.SIGINT) is not _note_interrupt:
         return
-    _held["armed"] = False
     signal.signal(signal.SIGINT, signal.default_int_handler)
     if _held["pressed"]:
         raise KeyboardInterrupt
 
 
-def interrupt_behind(error: BaseException | None) -> KeyboardInterrupt | None:
-    """The Ctrl-C (or SIGTERM) behind ``error``, if any: code interrupted mid-way can fail in
-    its own clean-up (Hydra's config reader: an unbound local) with the interrupt as context."""
+def reraise_interrupt(error: BaseException) -> None:
+    """Raise the Ctrl-C (or SIGTERM) behind ``error``, if any: code interrupted mid-way can
+    fail in its own clean-up (Hydra's config reader: an unbound local), the interrupt its context."""
     seen = set()
-    while error is not None and id(error) not in seen:
-        if isinstance(error, KeyboardInterrupt):
-            return error
-        seen.add(id(error))
-        error = error.__cause__ or error.__context__
-    return None
+    cause: BaseException | None = error
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt):
+            raise cause from None
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
 
 
 @contextmanager
