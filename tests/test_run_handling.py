@@ -229,7 +229,7 @@ def test_a_sweep_run_again_in_its_directory_resumes_its_jobs(tmp_path):
     assert {p.parent.name: p.read_text() for p in (tmp_path / "sweep").glob("*/results.json")} == scores
 
 
-def test_the_readme_lists_every_tensorboard_tag_the_runs_write(tmp_path):
+def test_the_docs_list_every_tensorboard_tag_the_runs_write(tmp_path):
     import re
 
     written = set()
@@ -239,8 +239,8 @@ def test_the_readme_lists_every_tensorboard_tag_the_runs_write(tmp_path):
                              "train.evaluate_after=[1,2]")
         run(cfg, tmp_path / str(i), progress=False)
         written |= set(scalar_points(tmp_path / str(i)))
-    readme = (ROOT / "README.md").read_text()
-    paragraph = readme[readme.index("- `tensorboard/`"):readme.index("HParams tab")]
+    page = (ROOT / "docs" / "run-directory.md").read_text()
+    paragraph = page.split("## TensorBoard tags", 1)[1].split("\n## ", 1)[0]
     listed = set(re.findall(r"`([a-z_]+/[a-z_/<>N]+)`", paragraph))
     written = {re.sub(r"final/mean_after_\d+", "final/mean_after_<N>", tag) for tag in written}
     written = {re.sub(r"library/belief_\d+", "library/belief_<i>", tag) for tag in written}
