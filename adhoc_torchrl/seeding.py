@@ -3,9 +3,9 @@
 Each stream gets its own torch generator (or, for the global RNG, its own
 seed), so adding a draw to one never shifts another, and two streams never
 start equal. Purposes split the run seed as ``seed * SPLIT + k``: for any one
-run seed they all differ. Two keep the derivations they had before this module
-(the training env is the run seed itself; each evaluation is the run seed and
-the checkpoint), so the published baseline numbers stand.
+run seed they all differ. Two are derived otherwise: the training env is
+seeded with the run seed itself, and each evaluation with the run seed and its
+checkpoint.
 """
 from __future__ import annotations
 

@@ -1,5 +1,4 @@
-"""How one shared teammate network copes with a mixed team, against one network per slot
-(issue 15).
+"""How one shared teammate network copes with a mixed team, against one network per slot.
 
 For a team, 200 training episodes of random ad hoc play (up to 100 steps each,
 seeded) train the teammate model (``learner.teammate_model=shared`` and ``per_slot``,

@@ -1,4 +1,4 @@
-"""How fast is a UCT decision? (issue 4)
+"""How fast is a UCT decision?
 
 For N = 5, 10, 20 and for the true simulator (``plastic``: the rules and the
 greedy team) and the learned one (``mcts``: a categorical world model and a
@@ -11,8 +11,8 @@ teammate model, trained for 10 epochs on 200 random-play episodes of up to
 - ``b100/1``: 100 states in one search, one tree each, amortised per decision;
 - ``b100``: 100 states as ``MCTSPolicy`` searches them (``parallel_batch // 100``
   trees each), amortised, the fastest of 3 searches (the speed targets' figure);
-- the learned simulator twice: ``learned fp32`` (the networks as trained:
-  the settings of the release before ``planner.precision``) and ``learned bf16``
+- the learned simulator twice: ``learned fp32`` (the networks as trained,
+  ``planner.precision=fp32``) and ``learned bf16``
   (the planner's bfloat16 copies, ``planner.precision=bf16``), same models,
   same states;
 - ``floor``: the simulated steps of the ``b100`` search, timed at the most

@@ -1,4 +1,4 @@
-"""Does the planner play as well with bfloat16 networks? (issue 14)
+"""Does the planner play as well with bfloat16 networks?
 
 For each agent, team and world size: one run of the protocol with the planner
 in fp32, trained for ``--train`` episodes, then evaluated twice on the same

@@ -1,5 +1,5 @@
 """Wall time of the thesis's protocol per agent, team and world size, extrapolated
-from a measured subset (issue 5).
+from a measured subset.
 
 For each configuration it times a few training episodes and one evaluation on a
 few start states with the real settings (1000 playouts, depth 10), then

@@ -1,4 +1,4 @@
-"""Do our hand-coded teams behave as the thesis code's do? (issue 11)
+"""Do our hand-coded teams behave as the thesis code's do?
 
 For each team and size: the all-hand-coded team's mean steps to capture over
 ``--episodes`` evaluation episodes with a 90% t-interval, through the training

@@ -5,8 +5,8 @@ giving every predator's action under that team's (homogeneous) rule; the ad hoc
 env takes the teammates' entries from it. Random fallbacks draw from the
 generator they are handed, so runs are reproducible.
 
-By default the rules are the thesis code's (SPEC.md §2), the code that produced
-its table; each point where the thesis text or an earlier reading differs is a
+By default the rules are the thesis code's (docs/world.md, "Team options"), the
+code that produced its table; each point where the thesis text differs is a
 keyword option (``make_team`` and ``conf/team/*.yaml`` name them).
 
 Both rules and their options stay in one module (past 250 lines): they share the
@@ -112,7 +112,7 @@ def greedy(
     *,
     cell_order: Sequence[int] = NEIGHBOUR_ORDER,
 ) -> torch.Tensor:
-    """Greedy predators (SPEC.md §2), each on its own:
+    """Greedy predators (docs/world.md, "greedy"), each on its own:
 
     1. next to the prey: step into it (blocked unless the prey has moved away);
     2. else the target is the nearest of the prey's free neighbour cells, the
@@ -183,7 +183,7 @@ def aware(
     held_destination: str = HELD_DESTINATION[0],
     path: str = PATHS[0],
 ) -> torch.Tensor:
-    """Teammate-aware predators (SPEC.md §2), as a team:
+    """Teammate-aware predators (docs/world.md, "aware"), as a team:
 
     1. the four cells around the prey are handed out one at a time: every
        unassigned predator's nearest remaining cell is found, and the predator

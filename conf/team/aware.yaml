@@ -1,4 +1,4 @@
-# Teammate-aware predators (SPEC.md §2): the cells around the prey assigned farthest predator
+# Teammate-aware predators (docs/world.md, "aware"): the cells around the prey assigned farthest predator
 # first, then a path there. Options (team.<name>=...): AwareOptions in adhoc_torchrl/envs/options.py.
 defaults:
   - aware_settings
