@@ -10,7 +10,7 @@ teammate model, trained for 10 epochs on 200 random-play episodes of up to
 - ``b1``: one state at a time, as ``MCTSPolicy`` searches it (root parallelism);
 - ``b100/1``: 100 states in one search, one tree each, amortised per decision;
 - ``b100``: 100 states as ``MCTSPolicy`` searches them (``parallel_batch // 100``
-  trees each), amortised, the fastest of 3 searches (the speed targets' figure);
+  trees each), amortised, the fastest of 3 searches (the figure set against the floor);
 - the learned simulator twice: ``learned fp32`` (the networks as trained,
   ``planner.precision=fp32``) and ``learned bf16``
   (the planner's bfloat16 copies, ``planner.precision=bf16``), same models,
