@@ -6,12 +6,9 @@
 import sys
 
 if __name__ == "__main__":
-    try:
-        from adhoc_torchrl.experiment.signals import hold_interrupt
+    from adhoc_torchrl.experiment.signals import hold_interrupt
 
-        hold_interrupt()  # Ctrl-C while the command line loads stops it once loaded
-        from adhoc_torchrl.cli import train
-    except KeyboardInterrupt:  # Ctrl-C before it was held
-        print("interrupted before the run started: nothing was written", file=sys.stderr)
-        sys.exit(130)
-    train()
+    hold_interrupt()  # before the command line's imports: an import interrupted half-way leaves a library broken
+    from adhoc_torchrl.cli import train
+
+    sys.exit(train())

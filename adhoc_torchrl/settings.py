@@ -1,111 +1,103 @@
-"""Settings as dataclasses: each setting's default, kind and check written once.
+"""Settings as dataclasses: each setting's default, type, allowed values and meaning written once.
 
-A settings class is a dataclass whose fields are declared with ``integer``,
-``number``, ``flag``, ``choice``, ``integers``, ``text`` or ``integer_or``; building one checks
-every field and raises a one-line ``ValueError`` naming the field, the value
-and what is allowed. The run's config (``experiment/config.py``) is assembled
-from these classes and registered with Hydra, so the defaults Hydra shows are
-these defaults.
+A settings class is a dataclass whose fields are declared with ``integer``, ``number``,
+``flag``, ``choice``, ``integers``, ``text``, ``integer_or`` or ``listed``. Its annotations type
+the node Hydra composes (``experiment/config.py``); building one checks every field and raises
+a one-line ``ValueError`` naming the field, the value and what is allowed; the configuration
+page of the docs is written from the same declarations.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
-from typing import Any, Sequence
+import math
+from dataclasses import Field, field, fields
+from typing import Any, Callable, Sequence
 
 
-@dataclass(frozen=True)
-class Check:
-    """What one setting accepts."""
-
-    kind: str  # integer | number | flag | choice | integers | text | integer_or (an integer or one of choices)
-    low: float | None = None
-    high: float | None = None
-    low_open: bool = False  # the bound itself is refused
-    high_open: bool = False
-    choices: tuple = ()
-
-    def problem(self, value: Any) -> str | None:
-        """What is wrong with ``value``, as "must ..." / "choose ...", or None."""
-        if self.kind == "flag":
-            return None if isinstance(value, bool) else "must be true or false"
-        if self.kind == "choice":
-            return None if value in self.choices else f"choose one of {', '.join(map(str, self.choices))}"
-        if self.kind == "text":
-            return None if isinstance(value, str) else "must be a string"
-        if self.kind == "integers":
-            items = value if isinstance(value, (list, tuple)) else None
-            bad = items is None or not items or any(not _is_int(v) or v < self.low for v in items)
-            return f"must be a non-empty list of integers >= {_show(self.low)}" if bad else None
-        if self.kind in ("integer", "integer_or"):
-            inside = (_is_int(value) and self._inside(value)) or (self.kind == "integer_or" and value in self.choices)
-            alternatives = "".join(f" or {word}" for word in self.choices)
-            return None if inside else f"must be an integer{self._range(lie='')}{alternatives}"
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            return "must be a number"
-        return None if self._inside(value) else f"must{self._range(lie=' lie', be=' be')}"
-
-    def _inside(self, value: float) -> bool:
-        above = self.low is None or value > self.low or (value == self.low and not self.low_open)
-        below = self.high is None or value < self.high or (value == self.high and not self.high_open)
-        return above and below
-
-    def _range(self, lie: str, be: str = "") -> str:
-        """The allowed range in words, after "must be an integer" or "must": " >= 1",
-        " lie in [0, 1)", " lie strictly between 0 and 1"."""
-        low, high = _show(self.low), _show(self.high)
-        if self.low is not None and self.high is not None:
-            if self.low_open and self.high_open:
-                return f"{lie} strictly between {low} and {high}"
-            return f"{lie} in {'(' if self.low_open else '['}{low}, {high}{')' if self.high_open else ']'}"
-        if self.low is not None:
-            return f"{be} {'>' if self.low_open else '>='} {low}"
-        if self.high is not None:
-            return f"{be} {'<' if self.high_open else '<='} {high}"
-        return ""
+def _setting(default: Any, accepts: Callable[[Any], bool], allowed: str, doc: str) -> Any:
+    metadata = {"accepts": accepts, "allowed": allowed, "doc": doc}
+    if isinstance(default, list):
+        return field(default_factory=lambda: list(default), metadata=metadata)
+    return field(default=default, metadata=metadata)
 
 
 def _is_int(value: Any) -> bool:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
-def _show(bound: float | None) -> str:
-    return str(int(bound)) if bound is not None and float(bound).is_integer() else str(bound)
+def _is_finite(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def _setting(default: Any, check: Check) -> Any:
-    if isinstance(default, list):
-        return field(default_factory=lambda: list(default), metadata={"check": check})
-    return field(default=default, metadata={"check": check})
+def _range(low: float | None, high: float | None, low_open: bool = False, high_open: bool = False) -> tuple[Callable, str]:
+    """Whether a number lies in the range, and the range in words (" >= 1", " in (0, 1]")."""
+    def inside(value: float) -> bool:
+        return ((low is None or value > low or (value == low and not low_open))
+                and (high is None or value < high or (value == high and not high_open)))
+
+    show = {bound: str(int(bound)) if float(bound).is_integer() else str(bound) for bound in (low, high) if bound is not None}
+    if low is not None and high is not None:
+        return inside, f" in {'(' if low_open else '['}{show[low]}, {show[high]}{')' if high_open else ']'}"
+    if low is not None:
+        return inside, f" {'>' if low_open else '>='} {show[low]}"
+    return inside, "" if high is None else f" {'<' if high_open else '<='} {show[high]}"
 
 
-def integer(default: int, minimum: int | None = None, maximum: int | None = None) -> Any:
-    return _setting(default, Check("integer", low=minimum, high=maximum))
+def integer(default: int, minimum: int | None = None, maximum: int | None = None, doc: str = "") -> Any:
+    inside, words = _range(minimum, maximum)
+    return _setting(default, lambda v: _is_int(v) and inside(v), f"an integer{words}", doc)
 
 
-def integer_or(default: int | str, words: Sequence[str], minimum: int | None = None) -> Any:
+def integer_or(default: int | str, words: Sequence[str], minimum: int | None = None, doc: str = "") -> Any:
     """An integer, or one of ``words`` (e.g. ``"auto"``)."""
-    return _setting(default, Check("integer_or", low=minimum, choices=tuple(words)))
+    inside, bounds = _range(minimum, None)
+    return _setting(default, lambda v: v in words or (_is_int(v) and inside(v)),
+                    f"an integer{bounds}" + "".join(f" or {word}" for word in words), doc)
 
 
 def number(default: float, low: float | None = None, high: float | None = None, *, low_open: bool = False,
-           high_open: bool = False) -> Any:
-    return _setting(default, Check("number", low=low, high=high, low_open=low_open, high_open=high_open))
+           high_open: bool = False, doc: str = "") -> Any:
+    """A finite number (nan and inf are refused) within the bounds given."""
+    inside, words = _range(low, high, low_open, high_open)
+    return _setting(default, lambda v: _is_finite(v) and inside(v), f"a finite number{words}", doc)
 
 
-def flag(default: bool) -> Any:
-    return _setting(default, Check("flag"))
+def flag(default: bool, doc: str = "") -> Any:
+    return _setting(default, lambda v: isinstance(v, bool), "true or false", doc)
 
 
-def choice(default: str, options: Sequence[str]) -> Any:
-    return _setting(default, Check("choice", choices=tuple(options)))
+def choice(default: str, options: Sequence[str], doc: str = "") -> Any:
+    return _setting(default, lambda v: v in options, f"one of {', '.join(options)}", doc)
 
 
-def integers(default: list[int], minimum: int) -> Any:
-    return _setting(default, Check("integers", low=minimum))
+def integers(default: list[int], minimum: int, doc: str = "") -> Any:
+    """A non-empty list of integers in strictly increasing order (a schedule of checkpoints)."""
+    inside, words = _range(minimum, None)
+
+    def accepts(value: Any) -> bool:
+        items = list(value) if isinstance(value, (list, tuple)) else []
+        return bool(items) and all(_is_int(i) and inside(i) for i in items) and all(a < b for a, b in zip(items, items[1:]))
+
+    return _setting(default, accepts, f"a non-empty, strictly increasing list of integers{words}", doc)
 
 
-def text(default: str) -> Any:
-    return _setting(default, Check("text"))
+def text(default: str, doc: str = "") -> Any:
+    return _setting(default, lambda v: isinstance(v, str), "a string", doc)
+
+
+def listed(default: list, allowed: str, doc: str = "") -> Any:
+    """A list that the class's ``__post_init__`` checks; ``allowed`` says what it takes."""
+    return _setting(default, lambda v: True, allowed, doc)
+
+
+def declared(cls: type) -> list[Field]:
+    """The fields of a settings class that are settings (declared with the helpers above)."""
+    return [f for f in fields(cls) if "accepts" in f.metadata]
+
+
+def requirement(setting: Field) -> str:
+    """What a setting takes, as its refusal says it: "must be an integer >= 1", "choose one of a, b"."""
+    allowed = setting.metadata["allowed"]
+    return f"choose {allowed}" if allowed.startswith("one of") else f"must be {allowed}"
 
 
 class Settings:
@@ -115,14 +107,10 @@ class Settings:
     """
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            check = f.metadata.get("check")
-            if check is None:
-                continue
+        for f in declared(self):
             value = getattr(self, f.name)
-            problem = check.problem(value)
-            if problem is not None:
-                raise ValueError(f"{f.name}={value!r} is invalid: {problem}")
+            if not f.metadata["accepts"](value):
+                raise ValueError(f"{f.name}={value!r} is invalid: {requirement(f)}")
 
     @classmethod
     def from_section(cls, section: Any, prefix: str) -> "Settings":

@@ -1,7 +1,7 @@
 # The experiment. Groups: agent (who plays the ad hoc slot), team (its teammates),
-# world (the torus size). Every setting, its default and its check are in the settings
-# dataclasses (adhoc_torchrl/experiment/config.py lists them); `python train.py --cfg job`
-# prints them all. Everything is overridable: `python train.py world.max_steps=200`.
+# world (the torus size). Every setting, its type, default and check are in the settings
+# dataclasses (adhoc_torchrl/experiment/config.py lists them; docs/configuration.md is
+# written from them). Everything is overridable: `python train.py world.max_steps=200`.
 defaults:
   - run_settings
   - _self_
@@ -31,9 +31,9 @@ hydra:
       Teams:   greedy, aware, probabilistic, greedy_probabilistic, mixed (team.members=[A,B,C]: one rule
                per teammate); options team.epsilon (any team), team.cell_order, team.held_destination,
                team.path (aware)
-      Worlds:  5, 10, 20, or world.size=N for any N >= 3
+      Worlds:  5, 10, 20, or world.size=N, ${allowed:world.size}
 
-      Main settings (python train.py --cfg job prints them all with their defaults):
+      Main settings (docs/configuration.md lists them all; python train.py --cfg job prints a run's):
         planner.playouts, planner.depth, planner.c, planner.rollout=random|team, planner.precision=bf16|fp32
         learner.world_model=mse|categorical, learner.epochs, learner.data=buffer|episode
         train.epsilon, train.evaluate_after=[1,50,200], train.team_schedule=[[greedy,200],[aware,200]]

@@ -10,7 +10,6 @@ from adhoc_torchrl.experiment.config import ConfigError, validate
 from adhoc_torchrl.agents.dqn import DQNAgent
 from adhoc_torchrl.experiment.evaluation import evaluation_start_states
 from adhoc_torchrl.experiment.protocol import CHECKPOINT, Experiment, run
-from adhoc_torchrl.envs.registry import TEAMS
 from conftest import compose_config
 from test_train_cli import train
 
@@ -96,20 +95,19 @@ def test_epsilon_anneals_per_environment_step_and_is_logged():
 @pytest.mark.parametrize(
     "override, message",
     [
-        ("agent.lr=-1", "agent.lr=-1 is invalid: must be > 0"),
-        ("agent.gamma=1.0", "agent.gamma=1.0 is invalid: must lie in [0, 1)"),
+        ("agent.lr=-1", "agent.lr=-1.0 is invalid: must be a finite number > 0"),
+        ("agent.gamma=1.0", "agent.gamma=1.0 is invalid: must be a finite number in [0, 1)"),
         ("agent.hidden=0", "agent.hidden=0 is invalid: must be an integer >= 1"),
-        ("agent.batch_size=2.5", "agent.batch_size=2.5 is invalid: must be an integer"),
-        ("agent.target_update=fast", "agent.target_update='fast' is invalid"),
+        ("agent.target_update=fast", "agent.target_update='fast' is invalid: must be an integer >= 1 or soft"),
         ("agent.eps_end=0.95", "agent.eps_end=0.95 is invalid: must be <= agent.eps_init=0.9"),
         ("agent.loss_function=huber", "agent.loss_function='huber' is invalid: choose one of l2, l1, smooth_l1"),
-        ("agent.updates_per_step=0", "agent.updates_per_step=0 is invalid: must be > 0"),
+        ("agent.updates_per_step=0", "agent.updates_per_step=0.0 is invalid: must be a finite number > 0"),
     ],
 )
 def test_bad_hyperparameters_are_one_line_errors(override, message):
     cfg = compose_config("agent=dqn", override)
     with pytest.raises(ConfigError) as error:
-        validate(cfg, AGENTS, TEAMS)
+        validate(cfg)
     assert message in str(error.value) and "\n" not in str(error.value)
     with pytest.raises(ValueError, match="is invalid"):  # building it directly fails the same way
         Experiment(cfg, None)
@@ -118,7 +116,7 @@ def test_bad_hyperparameters_are_one_line_errors(override, message):
 def test_bad_hyperparameter_on_the_command_line(tmp_path):
     result = train("agent=dqn", "agent.lr=0", cwd=tmp_path)
     lines = result.stderr.strip().splitlines()
-    assert result.returncode != 0 and len(lines) == 1 and "agent.lr=0 is invalid: must be > 0" in lines[0], result.stderr
+    assert result.returncode != 0 and len(lines) == 1 and "agent.lr=0.0 is invalid: must be a finite number > 0" in lines[0], result.stderr
 
 
 def test_checkpoint_holds_the_transitions_not_the_whole_storage():

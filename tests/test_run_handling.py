@@ -10,9 +10,11 @@ from pathlib import Path
 import pytest
 import torch
 
+from adhoc_torchrl import cli
 from adhoc_torchrl.experiment.config import available_cores
 from adhoc_torchrl.experiment.protocol import Experiment, run
 from conftest import compose_config
+from test_train_cli import refused_in_one_line, train
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -22,7 +24,13 @@ def terminal_signals() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def train(*args, cwd):
+def command(*args, cwd) -> subprocess.CompletedProcess:
+    """The command line in-process, with Hydra's default directories unless ``args`` give them."""
+    return train(*args, cwd=cwd, run=None)
+
+
+def subprocess_train(*args, cwd) -> subprocess.CompletedProcess:
+    """``python train.py`` in a process of its own."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     return subprocess.run([sys.executable, str(ROOT / "train.py"), *args], cwd=cwd, env=env, capture_output=True,
                           text=True, timeout=300)
@@ -33,12 +41,13 @@ def train(*args, cwd):
     [
         ("device=cuda" if not torch.cuda.is_available() else "device=cuda:99", "is not available: this torch"),
         ("device=cudax", "device=cudax is invalid: choose cpu or cuda[:index]"),
-        ("train.epsilon=abc", "train.epsilon='abc' is invalid: must be a number"),
-        ("eval.confidence=abc", "eval.confidence='abc' is invalid: must be a number"),
-        ("train.evaluate_after=5", "train.evaluate_after=5 is invalid: must be a non-empty list of integers >= 1"),
+        ("train.epsilon=abc", "train.epsilon='abc' is invalid: must be a finite number in [0, 1]"),
+        ("eval.confidence=abc", "eval.confidence='abc' is invalid: must be a finite number in (0, 1)"),
+        ("eval.confidence=nan", "eval.confidence=nan is invalid: must be a finite number in (0, 1)"),
+        ("train.evaluate_after=5", "train.evaluate_after=5 is invalid: must be a non-empty, strictly increasing list of integers >= 1"),
         ("learner.world_model=foo", "learner.world_model='foo' is invalid: choose one of mse, categorical"),
         ("seed=99999999999999999999", "seed=99999999999999999999 is invalid: must be an integer in [0, "),
-        ("planner.c=abc", "planner.c='abc' is invalid: must be a number"),
+        ("planner.c=abc", "planner.c='abc' is invalid: must be a finite number >= 0"),
         ("world.prey_can_stay=maybe", "world.prey_can_stay='maybe' is invalid: must be true or false"),
         ("logger.tensorboard=maybe", "logger.tensorboard='maybe' is invalid: must be true or false"),
         ("planer.playouts=5", "planer.playouts is not a setting: did you mean planner.playouts?"),
@@ -46,11 +55,7 @@ def train(*args, cwd):
     ],
 )
 def test_bad_values_are_one_line_and_write_nothing(arg, message, tmp_path):
-    result = train("agent=mcts", "team=aware", arg, cwd=tmp_path)
-    assert result.returncode == 1
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0] and "Traceback" not in result.stderr, result.stderr
-    assert not (tmp_path / "outputs").exists()  # no run directory for a refused config
+    refused_in_one_line(command("agent=mcts", "team=aware", arg, cwd=tmp_path), message, tmp_path)  # no outputs/ either
 
 
 @pytest.mark.skipif(os.geteuid() == 0 if hasattr(os, "geteuid") else False, reason="root writes anywhere")
@@ -58,37 +63,35 @@ def test_a_read_only_run_directory_is_one_line(tmp_path):
     locked = tmp_path / "locked"
     locked.mkdir()
     locked.chmod(0o555)
-    result = train("eval.episodes=2", f"hydra.run.dir={locked}/run", cwd=tmp_path)
+    result = command("eval.episodes=2", f"hydra.run.dir={locked}/run", cwd=tmp_path)
     locked.chmod(0o755)
     assert result.returncode == 1 and len(result.stderr.strip().splitlines()) == 1
-    assert f"hydra.run.dir={locked}/run cannot be written: Permission denied" in result.stderr
+    assert f"{locked}/run cannot be written: Permission denied" in result.stderr
     assert not (locked / "run").exists()
 
 
 def test_a_run_directory_under_a_file_is_one_line(tmp_path):
     (tmp_path / "afile").write_text("")
-    result = train("eval.episodes=2", "hydra.run.dir=afile/run", cwd=tmp_path)
-    assert result.returncode == 1 and len(result.stderr.strip().splitlines()) == 1
-    assert "hydra.run.dir=afile/run cannot be written: Not a directory" in result.stderr
+    result = command("eval.episodes=2", "hydra.run.dir=afile/run", cwd=tmp_path)
+    assert result.returncode == 1 and result.stderr.strip() == "error: afile/run cannot be written: Not a directory"
+    assert [p.name for p in tmp_path.iterdir()] == ["afile"]
 
 
 def test_a_bad_job_of_a_sweep_stops_the_sweep_before_it_starts(tmp_path):
-    result = train("-m", "agent=handcoded", "eval.episodes=5,0", "hydra.sweep.dir=sweep", cwd=tmp_path)
-    assert result.returncode == 1 and "eval.episodes=0 is invalid" in result.stderr
-    assert not (tmp_path / "sweep").exists() and not (tmp_path / "outputs").exists()
+    result = command("-m", "agent=handcoded", "eval.episodes=5,0", "hydra.sweep.dir=sweep", cwd=tmp_path)
+    refused_in_one_line(result, "eval.episodes=0 is invalid", tmp_path)
 
 
 def test_a_refused_resume_keeps_the_record_and_a_complete_run_is_left_alone(tmp_path):
-    first = train("agent=random", "eval.episodes=5", "hydra.run.dir=run", cwd=tmp_path)
-    assert first.returncode == 0, first.stderr
+    run(compose_config("agent=random", "eval.episodes=5"), tmp_path / "run", progress=False)
     record = {p: p.read_bytes() for p in (tmp_path / "run").rglob("*") if p.is_file()}
     stamps = {p: p.stat().st_mtime_ns for p in record}
 
-    refused = train("agent=random", "eval.episodes=6", "hydra.run.dir=run", cwd=tmp_path)
+    refused = command("agent=random", "eval.episodes=6", "hydra.run.dir=run", cwd=tmp_path)
     assert refused.returncode == 1
-    assert "belongs to another config: eval.episodes=5 there, 6 here" in refused.stderr
-    again = train("agent=random", "eval.episodes=5", "hydra.run.dir=run", cwd=tmp_path)
-    assert again.returncode == 0 and "is complete: nothing to do" in again.stdout
+    assert refused.stderr.strip().endswith("belongs to another config: eval.episodes=5 there, 6 here")
+    again = command("agent=random", "eval.episodes=5", "hydra.run.dir=run", cwd=tmp_path)
+    assert again.returncode == 0 and again.stdout.strip() == "the run in run is complete: nothing to do"
     after = {p: p.read_bytes() for p in (tmp_path / "run").rglob("*") if p.is_file()}
     assert after == record and all(p.stat().st_mtime_ns == stamps[p] for p in after)
 
@@ -107,9 +110,10 @@ def interrupted_run(args, run_dir: Path, signum, cwd: Path) -> subprocess.Comple
     return subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr)
 
 
-SLOW = ["agent=mcts", "world=5", "planner.playouts=64", "eval.episodes=20", "logger.tensorboard=false"]
+SLOW = ["agent=mcts", "world=5", "planner.playouts=64", "planner.precision=fp32", "eval.episodes=20", "logger.tensorboard=false"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_an_interrupt_exits_with_the_shells_code_and_says_how_to_resume(signum, code, tmp_path):
     result = interrupted_run(SLOW, tmp_path / "run", signum, tmp_path)
@@ -117,15 +121,16 @@ def test_an_interrupt_exits_with_the_shells_code_and_says_how_to_resume(signum, 
     assert f"resume with hydra.run.dir={tmp_path / 'run'}" in result.stderr
 
 
+@pytest.mark.slow
 def test_resume_by_directory_after_sigterm_gives_the_uninterrupted_scores(tmp_path):
     import json
 
-    args = ["agent=mcts", "world=5", "planner.playouts=16", "eval.episodes=6", "world.max_steps=40",
+    args = ["agent=mcts", "world=5", "planner.playouts=16", "planner.precision=fp32", "eval.episodes=6", "world.max_steps=40",
             "train.evaluate_after=[2,4]"]
-    straight = train(*args, "hydra.run.dir=straight", cwd=tmp_path)
+    straight = subprocess_train(*args, "hydra.run.dir=straight", cwd=tmp_path)
     assert straight.returncode == 0, straight.stderr
     assert interrupted_run(args, tmp_path / "cut", signal.SIGTERM, tmp_path).returncode == 143
-    resumed = train("resume=cut", cwd=tmp_path)
+    resumed = subprocess_train("resume=cut", cwd=tmp_path)
     assert resumed.returncode == 0, resumed.stderr
 
     def scores(name):
@@ -134,11 +139,13 @@ def test_resume_by_directory_after_sigterm_gives_the_uninterrupted_scores(tmp_pa
     assert scores("cut") == scores("straight")
     points = scalar_points(tmp_path / "cut")
     assert all(len(steps) == len(set(steps)) for steps in points.values()), points
-    longer = train("resume=cut", "train.evaluate_after=[2,4,5]", cwd=tmp_path)  # more checkpoints: it goes on
+    longer = subprocess_train("resume=cut", "train.evaluate_after=[2,4,5]", cwd=tmp_path)  # more checkpoints: it goes on
     assert longer.returncode == 0 and "after 5 training episodes" in longer.stdout, longer.stderr
     assert scores("cut")[:2] == scores("straight")
-    changed = train("resume=cut", "planner.playouts=8", cwd=tmp_path)
+    changed = command("resume=cut", "planner.playouts=8", cwd=tmp_path)
     assert changed.returncode == 1 and "planner.playouts=16 there, 8 here" in changed.stderr
+    assert command("resume=nowhere", cwd=tmp_path).stderr.strip() == (
+        "error: resume=nowhere is not a run directory: it has no .hydra/overrides.yaml")
 
 
 def scalar_points(run_dir: Path) -> dict[str, list[int]]:
@@ -150,7 +157,7 @@ def scalar_points(run_dir: Path) -> dict[str, list[int]]:
 
 
 def test_a_resumed_run_has_one_tensorboard_point_per_tag_and_step(tmp_path, monkeypatch):
-    overrides = ("agent=mcts", "world='5'", "eval.episodes=4", "planner.playouts=8", "world.max_steps=30",
+    overrides = ("agent=mcts", "world='5'", "eval.episodes=4", "planner.playouts=8", "planner.precision=fp32", "world.max_steps=30",
                  "train.evaluate_after=[2,3]")
     original = Experiment.evaluate
 
@@ -172,8 +179,8 @@ def test_a_resumed_run_has_one_tensorboard_point_per_tag_and_step(tmp_path, monk
 def test_an_evaluation_interrupted_half_way_resumes_where_it_stood(tmp_path, monkeypatch):
     from adhoc_torchrl.planning.policy import MCTSPolicy
 
-    overrides = ("agent=mcts", "world='5'", "eval.episodes=6", "planner.playouts=16", "world.max_steps=40",
-                 "train.evaluate_after=[2]", "logger.tensorboard=false")
+    overrides = ("agent=mcts", "world='5'", "eval.episodes=6", "planner.playouts=16", "planner.precision=fp32",
+                 "world.max_steps=40", "train.evaluate_after=[2]", "logger.tensorboard=false")
     searched = MCTSPolicy.forward
     calls = {"evaluation": 0, "stop_after": None}
 
@@ -199,8 +206,9 @@ def test_an_evaluation_interrupted_half_way_resumes_where_it_stood(tmp_path, mon
     assert not (tmp_path / "cut" / "evaluation.pt").exists()
 
 
+@pytest.mark.slow
 def test_a_run_says_where_it_is_and_each_score_as_it_comes_and_logs_them(tmp_path):
-    result = train("agent=dqn", "eval.episodes=3", "train.evaluate_after=[1,2]", "hydra.run.dir=run", cwd=tmp_path)
+    result = subprocess_train("agent=dqn", "eval.episodes=3", "train.evaluate_after=[1,2]", "hydra.run.dir=run", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     lines = result.stdout.strip().splitlines()
     # a single run's threads=auto is every core this process may use
@@ -212,19 +220,22 @@ def test_a_run_says_where_it_is_and_each_score_as_it_comes_and_logs_them(tmp_pat
 
 
 def test_help_lists_agents_teams_worlds_settings_and_the_report(tmp_path):
-    result = train("--help", cwd=tmp_path)
+    from adhoc_torchrl.envs.options import MAX_SIZE, MIN_SIZE
+
+    result = command("--help", cwd=tmp_path)
     assert result.returncode == 0
-    for word in ("mcts", "plastic_nn", "dqn", "handcoded", "greedy", "aware", "world.size=N", "planner.playouts",
-                 "adhoc_torchrl.experiment.report"):
+    for word in ("mcts", "plastic_nn", "dqn", "handcoded", "greedy", "aware", f"world.size=N, an integer in [{MIN_SIZE}, {MAX_SIZE}]",
+                 "planner.playouts", "docs/configuration.md", "adhoc_torchrl.experiment.report"):
         assert word in result.stdout, word
 
 
+@pytest.mark.slow
 def test_a_sweep_run_again_in_its_directory_resumes_its_jobs(tmp_path):
     args = ("-m", "agent=handcoded,random", "eval.episodes=4", "hydra.sweep.dir=sweep")
-    first = train(*args, cwd=tmp_path)
+    first = subprocess_train(*args, cwd=tmp_path)
     assert first.returncode == 0, first.stderr
     scores = {p.parent.name: p.read_text() for p in (tmp_path / "sweep").glob("*/results.json")}
-    again = train(*args, cwd=tmp_path)
+    again = subprocess_train(*args, cwd=tmp_path)
     assert again.returncode == 0 and again.stdout.count("is complete: nothing to do") == 2
     assert {p.parent.name: p.read_text() for p in (tmp_path / "sweep").glob("*/results.json")} == scores
 
@@ -235,7 +246,7 @@ def test_the_docs_list_every_tensorboard_tag_the_runs_write(tmp_path):
     written = set()
     for i, agent in enumerate((["agent=mcts"], ["agent=mcts", "learner.world_model=categorical"],
                                ["agent=dqn", "agent.learning_starts=8"], ["agent=mcts_library"])):
-        cfg = compose_config(*agent, "world='5'", "eval.episodes=3", "planner.playouts=8", "world.max_steps=20",
+        cfg = compose_config(*agent, "world='5'", "eval.episodes=3", "planner.playouts=8", "planner.precision=fp32", "world.max_steps=20",
                              "train.evaluate_after=[1,2]")
         run(cfg, tmp_path / str(i), progress=False)
         written |= set(scalar_points(tmp_path / str(i)))
@@ -248,32 +259,37 @@ def test_the_docs_list_every_tensorboard_tag_the_runs_write(tmp_path):
 
 
 def test_the_command_line_checks_a_config_without_loading_torch():
-    code = ("import sys; from adhoc_torchrl import cli; cli.check_command_line(['agent=mcts', 'team=aware'], cli.AGENTS, "
-            "cli.TEAMS); print('torch' in sys.modules)")
+    code = ("import sys; from adhoc_torchrl import cli; cli.preflight(['-m', 'agent=mcts,dqn', 'team=aware']); "
+            "print('torch' in sys.modules)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                             env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert result.stdout.strip() == "False"
 
 
 def test_the_command_lines_agents_and_teams_are_the_registries():
-    from adhoc_torchrl import cli
     from adhoc_torchrl.agents.registry import AGENTS
+    from adhoc_torchrl.envs.options import TEAM_OPTIONS
     from adhoc_torchrl.envs.registry import TEAMS
+    from adhoc_torchrl.experiment.config import group_options
 
-    assert sorted(cli.AGENTS) == sorted(AGENTS) and sorted(cli.TEAMS) == sorted(TEAMS)
+    assert group_options("agent") == sorted(AGENTS) and group_options("team") == sorted(TEAMS) == sorted(TEAM_OPTIONS)
 
 
-def test_ctrl_c_while_the_command_line_loads_is_one_line(tmp_path):
+@pytest.mark.slow
+def test_ctrl_c_while_torch_loads_is_one_line(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    process = subprocess.Popen([sys.executable, str(ROOT / "train.py"), "agent=mcts", "hydra.run.dir=run"], cwd=tmp_path,
-                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=terminal_signals)
-    time.sleep(0.3)  # loading: hydra, the config checks, Hydra's own start-up
-    process.send_signal(signal.SIGINT)
-    _, stderr = process.communicate(timeout=120)
-    assert process.returncode == 130 and len(stderr.strip().splitlines()) == 1, stderr
-    assert stderr.startswith("interrupted") and "Traceback" not in stderr
+    child = subprocess.Popen([sys.executable, str(ROOT / "train.py"), "agent=mcts", "hydra.run.dir=run"], cwd=tmp_path,
+                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=terminal_signals)
+    deadline = time.monotonic() + 120
+    while not (tmp_path / "run" / "train.log").exists() and time.monotonic() < deadline:
+        time.sleep(0.01)  # Hydra has made the run directory: the run's own modules, torch among them, load now
+    child.send_signal(signal.SIGINT)
+    _, stderr = child.communicate(timeout=120)
+    assert child.returncode == 130 and len(stderr.strip().splitlines()) == 1, stderr
+    assert stderr.startswith("interrupted: ") and f"resume with hydra.run.dir={tmp_path / 'run'}" in stderr
 
 
+@pytest.mark.slow
 def test_ctrl_c_on_a_parallel_sweep_says_how_to_resume_it(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     args = ["-m", "hydra/launcher=parallel", *SLOW, "seed=0,1", "hydra.sweep.dir=sweep"]
@@ -290,8 +306,9 @@ def test_ctrl_c_on_a_parallel_sweep_says_how_to_resume_it(tmp_path):
     assert len(lines) <= 3 and "resume the sweep with the same command and the same hydra.sweep.dir" in lines[-1]
 
 
+@pytest.mark.slow
 def test_threads_auto_shares_the_cores_among_the_jobs_a_parallel_sweep_runs(tmp_path):
-    result = train("-m", "hydra/launcher=parallel", "hydra.launcher.n_jobs=2", "agent=handcoded,random",
+    result = subprocess_train("-m", "hydra/launcher=parallel", "hydra.launcher.n_jobs=2", "agent=handcoded,random",
                    "eval.episodes=2", "hydra.sweep.dir=sweep", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     logs = [log.read_text() for log in sorted((tmp_path / "sweep").glob("*/train.log"))]
@@ -300,8 +317,8 @@ def test_threads_auto_shares_the_cores_among_the_jobs_a_parallel_sweep_runs(tmp_
 
 
 def test_the_thread_count_changes_no_number(tmp_path):
-    overrides = ("agent=mcts", "world='5'", "eval.episodes=8", "planner.playouts=32", "world.max_steps=40",
-                 "train.evaluate_after=[2]", "logger.tensorboard=false")
+    overrides = ("agent=mcts", "world='5'", "eval.episodes=8", "planner.playouts=32", "planner.precision=fp32",
+                 "world.max_steps=40", "train.evaluate_after=[2]", "logger.tensorboard=false")
     one, two = (run(compose_config(*overrides, f"threads={n}"), tmp_path / str(n), progress=False) for n in (1, 2))
     assert one["evaluations"][0]["steps"] == two["evaluations"][0]["steps"]
     torch.set_num_threads(1)
@@ -331,15 +348,14 @@ def test_progress_json_says_how_far_the_run_and_its_evaluation_are(tmp_path, mon
                         "evaluating": None}
 
 
-def test_ctrl_c_that_hydras_clean_up_turns_into_another_error_is_still_an_interrupt(monkeypatch):
-    from adhoc_torchrl.experiment import config
-
-    def interrupted_read(*overrides):
+def test_ctrl_c_that_hydras_clean_up_turns_into_another_error_is_still_an_interrupt(monkeypatch, tmp_path, capsys):
+    def interrupted_read(*overrides, hydra=False):
         try:
             raise KeyboardInterrupt  # Ctrl-C mid-read
         finally:
             raise UnboundLocalError("cannot access local variable 'f' where it is not associated with a value")
 
-    monkeypatch.setattr(config, "compose_config", interrupted_read)
-    with pytest.raises(KeyboardInterrupt):
-        config.check_command_line(["agent=mcts"], ["mcts"], ["aware"])
+    monkeypatch.setattr(cli, "compose_config", interrupted_read)
+    assert cli.train(["agent=mcts", f"hydra.run.dir={tmp_path}/run"]) == 130
+    assert capsys.readouterr().err == "interrupted before the run started: nothing was written\n"
+    assert not list(tmp_path.iterdir())

@@ -1,16 +1,38 @@
-"""The training script as a user runs it: one process per call."""
+"""The training command: its refusals called in-process (``cli.train``), and runs through the
+real entry point (``python train.py``), one process per call."""
+import io
 import json
 import os
 import subprocess
 import sys
+from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 
 import pytest
 
+from adhoc_torchrl import cli
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def train(*args, cwd, run="run"):
+def train(*args, cwd, run="run") -> subprocess.CompletedProcess:
+    """The command line called in-process in ``cwd`` (``run``: its run directory, None for
+    Hydra's default): its exit status and what it printed."""
+    argv = [*args, *([f"hydra.run.dir={cwd}/{run}", f"hydra.sweep.dir={cwd}/sweep"] if run else [])]
+    out, err, before = io.StringIO(), io.StringIO(), os.getcwd()
+    os.chdir(cwd)
+    try:
+        with redirect_stdout(out), redirect_stderr(err):
+            code = cli.train(argv)
+    except SystemExit as exit:  # Hydra's own answers (--help)
+        code = exit.code
+    finally:
+        os.chdir(before)
+    return subprocess.CompletedProcess(argv, code, out.getvalue(), err.getvalue())
+
+
+def train_process(*args, cwd, run="run") -> subprocess.CompletedProcess:
+    """``python train.py`` in a process of its own, as a user runs it."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     return subprocess.run(
         [sys.executable, str(ROOT / "train.py"), *args, f"hydra.run.dir={cwd}/{run}", f"hydra.sweep.dir={cwd}/sweep"],
@@ -18,28 +40,67 @@ def train(*args, cwd, run="run"):
     )
 
 
+def refused_in_one_line(result: subprocess.CompletedProcess, message: str, cwd: Path) -> None:
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 1 and len(lines) == 1 and lines[0].startswith("error: "), result.stderr
+    assert message in lines[0], lines[0]
+    assert "Traceback" not in result.stderr and not result.stdout
+    assert not list(cwd.iterdir()), list(cwd.iterdir())  # nothing written
+
+
 @pytest.mark.parametrize(
     "arg, message",
     [
-        ("world=2", "world=2 is not available: choose one of 5, 10, 20"),
+        ("world=2", "world=2 is not available: choose one of 5, 10, 20 (or world.size=N for any N in [3, 50])"),
         ("team=nope", "team=nope is not available: choose one of aware, greedy"),
         ("agent=nope", "agent=nope is not available: choose one of dqn, handcoded, mcts, mcts_library, plastic, plastic_nn, random"),
         ("eval.episodes=-5", "eval.episodes=-5 is invalid: must be an integer >= 1"),
-        ("world.size=2", "world.size=2 is invalid: must be an integer >= 3"),
+        ("eval.episodes=abc", "eval.episodes='abc' is invalid: must be an integer >= 1"),
+        ("world.size=2", "world.size=2 is invalid: must be an integer in [3, 50]"),
+        ("world.size=51", "world.size=51 is invalid: must be an integer in [3, 50]"),
         ("planner.playouts=-5", "planner.playouts=-5 is invalid: must be an integer >= 1"),
-        ("planner.c=-1", "planner.c=-1 is invalid: must be >= 0"),
+        ("planner.c=-1", "planner.c=-1.0 is invalid: must be a finite number >= 0"),
+        ("planner.c=inf", "planner.c=inf is invalid: must be a finite number >= 0"),
+        ("learner.lr=nan", "learner.lr=nan is invalid: must be a finite number > 0"),
+        ("train.epsilon=-inf", "train.epsilon=-inf is invalid: must be a finite number in [0, 1]"),
+        ("+planner.foo=1", "planner.foo is not a setting"),
+        ("+foo=1", "foo is not a setting"),
+        ("+team.pathh=shortest", "team.pathh is not a setting: did you mean team.path?"),
+        ("train.evaluate_after=[50,1]", "train.evaluate_after=[50, 1] is invalid: must be a non-empty, strictly increasing list"),
+        ("train.evaluate_after=[1,1]", "train.evaluate_after=[1, 1] is invalid: must be a non-empty, strictly increasing list"),
+        ("train.evaluate_after=[]", "train.evaluate_after=[] is invalid: must be a non-empty, strictly increasing list"),
+        ("~planner", "planner cannot be removed"),
+        ("planner.c=[", "planner.c=[ cannot be read"),
+        ("agent=dqn agent.batch_size=2.5", "agent.batch_size=2.5 is invalid: must be an integer >= 1"),
     ],
 )
-def test_bad_input_is_one_clear_line(arg, message, tmp_path):
-    result = train(arg, cwd=tmp_path)
-    assert result.returncode != 0
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0], result.stderr
-    assert not (tmp_path / "run" / "results.json").exists()
+def test_bad_input_is_one_clear_line_and_writes_nothing(arg, message, tmp_path):
+    refused_in_one_line(train(*arg.split(), cwd=tmp_path), message, tmp_path)
 
 
+def test_through_the_real_entry_point_a_refusal_is_one_line_before_torch_loads(tmp_path):
+    code = ("import runpy, sys; sys.argv = ['train.py', 'world.size=51']\n"
+            "try: runpy.run_path(sys.argv[0], run_name='__main__')\n"
+            "except SystemExit as exit: print('torch' in sys.modules, exit.code)")
+    result = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert result.stdout.split() == ["False", "1"], result.stdout + result.stderr
+    assert result.stderr.strip() == "error: world.size=51 is invalid: must be an integer in [3, 50]"
+    real = train_process("world.size=51", cwd=tmp_path)
+    assert real.returncode == 1 and real.stderr.strip() == result.stderr.strip() and not list(tmp_path.iterdir())
+
+
+def test_a_world_larger_than_the_largest_is_refused_before_anything_is_allocated():
+    from adhoc_torchrl.envs.options import MAX_SIZE
+    from adhoc_torchrl.envs.pursuit_env import PursuitEnv
+
+    with pytest.raises(ValueError, match=f"world size {MAX_SIZE + 1} is invalid: must be an integer >= 3 and <= {MAX_SIZE}"):
+        PursuitEnv(size=MAX_SIZE + 1)
+
+
+@pytest.mark.slow
 def test_run_writes_results_config_and_events(tmp_path):
-    result = train("agent=handcoded", "team=aware", "world=5", "eval.episodes=20", cwd=tmp_path)
+    result = train_process("agent=handcoded", "team=aware", "world=5", "eval.episodes=20", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     run = tmp_path / "run"
     results = json.loads((run / "results.json").read_text())
@@ -51,9 +112,10 @@ def test_run_writes_results_config_and_events(tmp_path):
     assert "steps to capture" in result.stdout
 
 
+@pytest.mark.slow
 def test_same_seed_same_numbers_other_seed_same_starts(tmp_path):
     def steps(seed, name):
-        out = train("eval.episodes=30", f"seed={seed}", cwd=tmp_path, run=name)
+        out = train_process("eval.episodes=30", f"seed={seed}", cwd=tmp_path, run=name)
         assert out.returncode == 0, out.stderr
         results = json.loads((tmp_path / name / "results.json").read_text())
         return results["evaluations"][0]["steps"], results["start_states_sha1"]
@@ -63,17 +125,19 @@ def test_same_seed_same_numbers_other_seed_same_starts(tmp_path):
     assert a[1] == c[1] and a[0] != c[0]
 
 
+@pytest.mark.slow
 def test_multirun_sweeps_groups(tmp_path):
-    result = train("-m", "team=greedy,aware", "world=5", "eval.episodes=10", cwd=tmp_path)
+    result = train_process("-m", "team=greedy,aware", "world=5", "eval.episodes=10", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     jobs = sorted(p.name for p in (tmp_path / "sweep").iterdir() if p.is_dir())
     assert jobs == ["0_handcoded_greedy_5", "1_handcoded_aware_5"]
     assert all((tmp_path / "sweep" / job / "results.json").exists() for job in jobs)
 
 
+@pytest.mark.slow
 def test_parallel_launcher_sweep_and_its_report(tmp_path):
-    result = train("-m", "hydra/launcher=parallel", "agent=handcoded,random", "world=5", "eval.episodes=8",
-                   "train.evaluate_after=[1,5]", cwd=tmp_path)
+    result = train_process("-m", "hydra/launcher=parallel", "agent=handcoded,random", "world=5", "eval.episodes=8",
+                           "train.evaluate_after=[1,5]", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     sweep = tmp_path / "sweep"
     assert sorted(p.name for p in sweep.iterdir() if p.is_dir()) == ["0_handcoded_greedy_5", "1_random_greedy_5"]

@@ -4,15 +4,17 @@ Torch-free, so the command line can check a config before loading torch.
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, fields
 
-from adhoc_torchrl.settings import Settings, choice, number
+from adhoc_torchrl.settings import Settings, choice, listed, number
 
 MIN_SIZE = 3  # the smallest torus on which the four cells around the prey are distinct
+MAX_SIZE = 50  # the largest world a run accepts
 MOVE_NAMES = ("up", "down", "left", "right")  # a predator's actions 0..3 (envs/torus.py)
 CELL_ORDER = ("right", "left", "up", "down")  # the thesis code's scan of the prey's neighbour cells
 HELD_DESTINATION = ("approach", "random")  # the first of each is the default (the thesis code's)
 PATHS = ("thesis", "shortest")
+RULES = ("greedy", "aware", "probabilistic", "greedy_probabilistic")  # the teams a mixed team's members follow
 
 
 @dataclass(frozen=True)
@@ -20,7 +22,7 @@ class TeamOptions(Settings):
     """What every team takes (the probabilistic teams take nothing else); its subclasses
     add the options of one rule."""
 
-    epsilon: float = number(0.0, 0, 1)  # each predator's chance of a uniformly random move instead (the thesis code's eps-random agent)
+    epsilon: float = number(0.0, 0, 1, doc="each predator's chance of a uniformly random move instead (the thesis code's eps-random agent)")
 
     def keywords(self) -> dict:
         """The team function's keyword arguments (``epsilon`` wraps the function instead)."""
@@ -31,7 +33,8 @@ class TeamOptions(Settings):
 class GreedyOptions(TeamOptions):
     """``team=greedy``'s options (``greedy``'s keywords, by name)."""
 
-    cell_order: list = field(default_factory=lambda: list(CELL_ORDER))  # the prey's neighbour cells in scan order: ties go to the first
+    cell_order: list[str] = listed(list(CELL_ORDER), f"{', '.join(MOVE_NAMES)}, each once",
+                                   doc="the prey's neighbour cells in scan order: ties go to the first")
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -50,8 +53,8 @@ class GreedyOptions(TeamOptions):
 class AwareOptions(GreedyOptions):
     """``team=aware``'s options (``aware``'s keywords)."""
 
-    held_destination: str = choice(HELD_DESTINATION[0], HELD_DESTINATION)  # approach (head there, enter once vacated) or random
-    path: str = choice(PATHS[0], PATHS)  # thesis: the thesis code's A* first step; shortest: a shortest path, ties in action order
+    held_destination: str = choice(HELD_DESTINATION[0], HELD_DESTINATION, doc="approach (head there, enter once vacated) or random")
+    path: str = choice(PATHS[0], PATHS, doc="thesis: the thesis code's A* first step; shortest: a shortest path, ties in action order")
 
 
 @dataclass(frozen=True)
@@ -59,11 +62,11 @@ class MixedOptions(TeamOptions):
     """``team=mixed``'s options: the rule of each teammate (predators 1, 2, 3), each with
     its default options."""
 
-    members: list = field(default_factory=lambda: ["greedy", "aware", "probabilistic"])
+    members: list[str] = listed(["greedy", "aware", "probabilistic"], f"3 of {', '.join(RULES)}", doc="the rule of predators 1, 2 and 3")
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        kinds = [name for name in TEAM_OPTIONS if name != "mixed"]
+        kinds = RULES
         value = self.members
         if isinstance(value, str) or len(value) != 3 or any(str(m) not in kinds for m in value):
             shown = value if isinstance(value, str) else list(value)

@@ -12,7 +12,7 @@ from itertools import permutations
 
 import torch
 
-from adhoc_torchrl.envs.options import MIN_SIZE
+from adhoc_torchrl.envs.options import MAX_SIZE, MIN_SIZE
 from adhoc_torchrl.envs.torus import NUM_MOVES, TorusTables, torus_tables
 
 PREY = 0
@@ -21,8 +21,8 @@ NUM_ENTITIES = 1 + NUM_PREDATORS
 
 
 def check_size(size: int) -> int:
-    if isinstance(size, bool) or not isinstance(size, int) or size < MIN_SIZE:
-        raise ValueError(f"world size {size!r} is invalid: must be an integer >= {MIN_SIZE}")
+    if isinstance(size, bool) or not isinstance(size, int) or not MIN_SIZE <= size <= MAX_SIZE:
+        raise ValueError(f"world size {size!r} is invalid: must be an integer >= {MIN_SIZE} and <= {MAX_SIZE}")
     return size
 
 

@@ -1,7 +1,7 @@
-"""SIGTERM as an interrupt: a cluster's pre-emption stops a run the way Ctrl-C does, and
-the exit code tells them apart (130 for SIGINT, 143 for SIGTERM). Ctrl-C is held while the
-command line loads, and an interrupt that a library's clean-up turned into an error of its
-own is still an interrupt."""
+"""Ctrl-C and SIGTERM: a cluster's pre-emption stops a run the way Ctrl-C does, and the exit
+code tells them apart (130 for SIGINT, 143 for SIGTERM). Ctrl-C is held while the command
+line loads, and an interrupt that a library's clean-up turned into an error of its own is
+still an interrupt."""
 from __future__ import annotations
 
 import signal
@@ -29,12 +29,6 @@ def hold_interrupt() -> None:
         signal.signal(signal.SIGINT, _note_interrupt)
 
 
-def interrupt_if_pressed() -> None:
-    """Stop now if Ctrl-C was pressed while held (it stays held otherwise)."""
-    if _held["pressed"]:
-        release_interrupt()
-
-
 def release_interrupt() -> None:
     """Give Ctrl-C back its usual effect; one pressed while held stops the program now."""
     if signal.getsignal(signal.SIGINT) is not _note_interrupt:
@@ -44,16 +38,24 @@ def release_interrupt() -> None:
         raise KeyboardInterrupt
 
 
-def reraise_interrupt(error: BaseException) -> None:
-    """Raise the Ctrl-C (or SIGTERM) behind ``error``, if any: code interrupted mid-way can
-    fail in its own clean-up (Hydra's config reader: an unbound local), the interrupt its context."""
+def interrupt_behind(error: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl-C (or SIGTERM) that is ``error`` or lies behind it, if any: code interrupted
+    mid-way can fail in its own clean-up (Hydra's config reader: an unbound local)."""
     seen = set()
     cause: BaseException | None = error
     while cause is not None and id(cause) not in seen:
         if isinstance(cause, KeyboardInterrupt):
-            raise cause from None
+            return cause
         seen.add(id(cause))
         cause = cause.__cause__ or cause.__context__
+    return None
+
+
+def reraise_interrupt(error: BaseException) -> None:
+    """Raise the interrupt behind ``error``, if any (at a broad ``except``)."""
+    interrupt = interrupt_behind(error)
+    if interrupt is not None:
+        raise interrupt from None
 
 
 @contextmanager

@@ -13,15 +13,15 @@ TEAMMATE_MODEL_KINDS = ("shared", "per_slot")  # TeammateModel's slots (learning
 class LearnerConfig(Settings):
     """The ``learner`` section: the world and teammate models of the learning agents."""
 
-    world_model: str = choice("mse", WORLD_MODEL_KINDS)  # mse: the thesis's regression of the state change; categorical: a distribution per entity
-    teammate_model: str = choice("shared", TEAMMATE_MODEL_KINDS)  # shared: one network for every teammate (the thesis); per_slot: one per teammate
-    hidden: int = integer(128, minimum=1)  # units of each hidden layer
-    lr: float = number(1e-3, low=0, low_open=True)  # Adam
-    batch_size: int = integer(64, minimum=1)
-    epochs: int = integer(1, minimum=1)  # passes over the data after each training episode
-    data: str = choice("buffer", ("buffer", "episode"))  # buffer: every transition so far; episode: the last episode only (the thesis text)
-    capacity: int = integer(100_000, minimum=1)  # replay buffer transitions
-    capture_weight: float = number(30.0, low=0, low_open=True)  # BCE pos_weight of the capture head: a capture is about one step in a hundred
+    world_model: str = choice("mse", WORLD_MODEL_KINDS, doc="mse: the thesis's regression of the state change; categorical: a distribution per entity")
+    teammate_model: str = choice("shared", TEAMMATE_MODEL_KINDS, doc="shared: one network for every teammate (the thesis); per_slot: one per teammate")
+    hidden: int = integer(128, minimum=1, doc="units of each hidden layer")
+    lr: float = number(1e-3, low=0, low_open=True, doc="Adam learning rate")
+    batch_size: int = integer(64, minimum=1, doc="transitions per gradient step")
+    epochs: int = integer(1, minimum=1, doc="passes over the data after each training episode")
+    data: str = choice("buffer", ("buffer", "episode"), doc="buffer: every transition so far; episode: the last episode only (the thesis text)")
+    capacity: int = integer(100_000, minimum=1, doc="replay buffer transitions")
+    capture_weight: float = number(30.0, low=0, low_open=True, doc="BCE pos_weight of the capture head: a capture is about one step in a hundred")
 
 
 @dataclass(frozen=True)
@@ -29,10 +29,10 @@ class LibraryConfig(Settings):
     """``agent=mcts_library``'s settings (``agent.*``): its belief over its teammate models
     and when it spawns one (``learning/library.py``)."""
 
-    belief: str = choice("bayes", ("bayes", "polynomial"))  # bayes: w <- w p for each observed joint teammate action; polynomial: PLASTIC's polynomial weights
-    eta: float = number(0.2, 0, 1, low_open=True)  # polynomial weights: w <- w (1 - eta (1 - p))
-    floor: float = number(0.01, 0, 0.5, low_open=True)  # no belief falls below this, so a team met long ago can be recognised again
-    margin: float = number(0.5, low=0)  # nats per teammate action: a model refuses an episode it explains this much worse than its own
-    min_episodes: int = integer(5, minimum=1)  # a model judges episodes only after learning from this many
-    patience: int = integer(2, minimum=1)  # episodes in a row that no model accepts before a new one is spawned
-    fit_decay: float = number(0.8, 0, 1, high_open=True)  # weight of the past in a model's running mean log-likelihood
+    belief: str = choice("bayes", ("bayes", "polynomial"), doc="bayes: w <- w p for each observed joint teammate action; polynomial: PLASTIC's polynomial weights")
+    eta: float = number(0.2, 0, 1, low_open=True, doc="polynomial weights: w <- w (1 - eta (1 - p))")
+    floor: float = number(0.01, 0, 0.5, low_open=True, doc="no belief falls below this, so a team met long ago can be recognised again")
+    margin: float = number(0.5, low=0, doc="nats per teammate action: a model refuses an episode it explains this much worse than its own")
+    min_episodes: int = integer(5, minimum=1, doc="a model judges episodes only after learning from this many")
+    patience: int = integer(2, minimum=1, doc="episodes in a row that no model accepts before a new one is spawned")
+    fit_decay: float = number(0.8, 0, 1, high_open=True, doc="weight of the past in a model's running mean log-likelihood")

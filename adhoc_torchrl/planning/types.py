@@ -43,10 +43,10 @@ RootChoice = Callable[["torch.Tensor", "torch.Tensor"], "torch.Tensor"]
 class SearchConfig(Settings):
     """UCT settings; defaults are the thesis's (§5.3): 1000 playouts, depth 10, c = 10."""
 
-    playouts: int = integer(1000, minimum=1)  # per decision
-    depth: int = integer(10, minimum=1)  # steps per playout, counted from the root: the tree's, then the rollout's
-    c: float = number(10.0, low=0)  # UCT exploration constant
-    width: int = integer(8, minimum=1)  # distinct sampled outcomes kept below one (node, action)
+    playouts: int = integer(1000, minimum=1, doc="playouts per decision")
+    depth: int = integer(10, minimum=1, doc="steps per playout, counted from the root: the tree's, then the rollout's")
+    c: float = number(10.0, low=0, doc="UCT exploration constant")
+    width: int = integer(8, minimum=1, doc="distinct sampled outcomes kept below one (node, action)")
 
 
 ROLLOUTS = ("random", "team")
@@ -58,10 +58,10 @@ class PlannerConfig(SearchConfig):
     """The ``planner`` section (``MCTSPolicy``'s settings): the search's own, the rollout
     moves, root parallelism, the precision of the learned networks it runs."""
 
-    rollout: str = choice("random", ROLLOUTS)  # random (the thesis) or team: predator 0 moves as the agent thinks the team would
-    parallel_batch: int = integer(1024, minimum=1)  # root parallelism: trees per state = parallel_batch // states searched
-    min_tree_playouts: int = integer(8, minimum=1)  # ... but no tree with fewer playouts than this
-    precision: str = choice("bf16", PRECISIONS)  # the learned networks in the search (mcts, plastic_nn); training stays fp32
+    rollout: str = choice("random", ROLLOUTS, doc="random (the thesis) or team: predator 0 moves as the agent thinks the team would")
+    parallel_batch: int = integer(1024, minimum=1, doc="root parallelism: trees per state = parallel_batch // states searched")
+    min_tree_playouts: int = integer(8, minimum=1, doc="root parallelism: no tree with fewer playouts than this")
+    precision: str = choice("bf16", PRECISIONS, doc="the learned networks in the search (mcts, plastic_nn); training stays fp32")
 
 
 @dataclass

@@ -1,2 +1,5 @@
 # Uniformly random moves.
+defaults:
+  - random_settings
+  - _self_
 name: random
