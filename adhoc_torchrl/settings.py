@@ -1,11 +1,8 @@
-"""Settings as dataclasses: each setting's default, type, allowed values and meaning written once.
-
-A settings class is a dataclass whose fields are declared with ``integer``, ``number``,
-``flag``, ``choice``, ``integers``, ``text``, ``integer_or`` or ``listed``. Its annotations type
-the node Hydra composes (``experiment/config.py``); building one checks every field and raises
-a one-line ``ValueError`` naming the field, the value and what is allowed; the configuration
-page of the docs is written from the same declarations.
-"""
+"""Settings as dataclasses whose fields are declared with ``integer``, ``number``, ``flag``,
+``choice``, ``integers``, ``text``, ``integer_or`` or ``listed``: each setting's default, type,
+allowed values and meaning written once. The annotations type the node Hydra composes; building
+one checks every field (a one-line ``ValueError`` naming the field, the value and what is
+allowed); the docs' configuration page is written from the same declarations."""
 from __future__ import annotations
 
 import math

@@ -41,14 +41,11 @@ def release_interrupt() -> None:
 def interrupt_behind(error: BaseException) -> KeyboardInterrupt | None:
     """The Ctrl-C (or SIGTERM) that is ``error`` or lies behind it, if any: code interrupted
     mid-way can fail in its own clean-up (Hydra's config reader: an unbound local)."""
-    seen = set()
-    cause: BaseException | None = error
-    while cause is not None and id(cause) not in seen:
-        if isinstance(cause, KeyboardInterrupt):
-            return cause
-        seen.add(id(cause))
-        cause = cause.__cause__ or cause.__context__
-    return None
+    seen: set[int] = set()
+    while error is not None and id(error) not in seen and not isinstance(error, KeyboardInterrupt):
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return error if isinstance(error, KeyboardInterrupt) else None
 
 
 def reraise_interrupt(error: BaseException) -> None:
