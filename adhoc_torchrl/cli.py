@@ -144,3 +144,7 @@ def train(argv: list[str] | None = None) -> int:
     finally:
         with suppress(KeyboardInterrupt):
             release_interrupt()
+
+
+if __name__ == "__main__":
+    sys.exit(train())
