@@ -278,7 +278,7 @@ def test_the_command_lines_agents_and_teams_are_the_registries():
 @pytest.mark.slow
 def test_ctrl_c_while_torch_loads_is_one_line(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    child = subprocess.Popen([sys.executable, str(ROOT / "train.py"), "agent=mcts", "hydra.run.dir=run"], cwd=tmp_path,
+    child = subprocess.Popen([sys.executable, str(ROOT / "train.py"), *SLOW, "hydra.run.dir=run"], cwd=tmp_path,
                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=terminal_signals)
     deadline = time.monotonic() + 120
     while not (tmp_path / "run" / "train.log").exists() and time.monotonic() < deadline:
