@@ -14,18 +14,14 @@ from __future__ import annotations
 
 import argparse
 import random
-import sys
 import time
-from pathlib import Path
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-import reference as ref  # noqa: E402
-
-from adhoc_torchrl.envs.registry import TEAMS  # noqa: E402
-from adhoc_torchrl.envs.pursuit_env import PursuitEnv  # noqa: E402
-from adhoc_torchrl.envs.rules import transition  # noqa: E402
+from adhoc_torchrl.envs.pursuit_env import PursuitEnv
+from adhoc_torchrl.envs.registry import TEAMS
+from adhoc_torchrl.envs.rules import transition
+from adhoc_torchrl.testing import reference as ref
 
 
 def rate(step, seconds: float, per_call: int) -> float:

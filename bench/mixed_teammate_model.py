@@ -13,17 +13,13 @@ ceiling is its own randomness.
 from __future__ import annotations
 
 import argparse
-import sys
-from pathlib import Path
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from play import random_play  # noqa: E402
-
-from adhoc_torchrl.learning.buffer import rollout_transitions  # noqa: E402
-from adhoc_torchrl.learning.config import LearnerConfig  # noqa: E402
-from adhoc_torchrl.learning.learner import OnlineLearner  # noqa: E402
+from adhoc_torchrl.learning.buffer import rollout_transitions
+from adhoc_torchrl.learning.config import LearnerConfig
+from adhoc_torchrl.learning.learner import OnlineLearner
+from adhoc_torchrl.testing.play import random_play
 
 
 def slot_scores(learner: OnlineLearner, held_out) -> tuple[list[float], list[float]]:

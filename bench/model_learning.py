@@ -12,17 +12,13 @@ scored on held-out transitions from other episodes of the same play
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from play import random_play  # noqa: E402
-
-from adhoc_torchrl.learning.buffer import rollout_transitions  # noqa: E402
-from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner  # noqa: E402
+from adhoc_torchrl.learning.buffer import rollout_transitions
+from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
+from adhoc_torchrl.testing.play import random_play
 
 COLUMNS = (  # name, width, format of a value
     ("team", 7, "<"), ("N", 3, ">"), ("model", 11, "<"), ("episodes", 8, ">"), ("transitions", 11, ">"),

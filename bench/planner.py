@@ -28,24 +28,20 @@ teammate model, trained for 10 epochs on 200 random-play episodes of up to
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from sequential_uct import sequential_uct  # noqa: E402
-
-from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner  # noqa: E402
-from adhoc_torchrl.learning.precision import planner_models  # noqa: E402
-from play import random_play  # noqa: E402
-from adhoc_torchrl.planning.policy import MCTSPolicy, PlannerConfig  # noqa: E402
-from adhoc_torchrl.planning.search import uct_search  # noqa: E402
-from adhoc_torchrl.planning.types import SearchConfig  # noqa: E402
-from adhoc_torchrl.planning.simulators import learned_simulator, plastic_simulator  # noqa: E402
-from adhoc_torchrl.envs.teams import greedy  # noqa: E402
-from adhoc_torchrl.envs.rules import sample_start_positions, transition  # noqa: E402
+from adhoc_torchrl.envs.rules import sample_start_positions, transition
+from adhoc_torchrl.envs.teams import greedy
+from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
+from adhoc_torchrl.learning.precision import planner_models
+from adhoc_torchrl.planning.policy import MCTSPolicy, PlannerConfig
+from adhoc_torchrl.planning.search import uct_search
+from adhoc_torchrl.planning.simulators import learned_simulator, plastic_simulator
+from adhoc_torchrl.planning.types import SearchConfig
+from adhoc_torchrl.testing.play import random_play
+from adhoc_torchrl.testing.sequential_uct import sequential_uct
 
 
 class Counted:

@@ -27,12 +27,24 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def play_of_this_tree():
+    """``random_play`` of the version in the working directory: ``adhoc_torchrl.testing.play``,
+    or for a commit from before that module, the same function in its ``tests/play.py``."""
+    try:
+        from adhoc_torchrl.testing.play import random_play
+    except ImportError:
+        import importlib.util
+
+        spec = importlib.util.spec_from_file_location("play", Path.cwd() / "tests" / "play.py")
+        play = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(play)
+        random_play = play.random_play
+    return random_play
+
+
 def child(size: int) -> None:
     """Run inside one version's tree: print that version's ms per batch-100 decision as JSON."""
     import torch
-
-    sys.path.insert(0, str(Path.cwd() / "tests"))
-    from play import random_play
 
     from adhoc_torchrl.envs.rules import sample_start_positions, transition
     from adhoc_torchrl.envs.teams import greedy
@@ -41,6 +53,7 @@ def child(size: int) -> None:
     from adhoc_torchrl.planning.search import uct_search
     from adhoc_torchrl.planning.simulators import learned_simulator
 
+    random_play = play_of_this_tree()
     torch.set_num_threads(1)
     config = PlannerConfig()
     learner = OnlineLearner(size, LearnerConfig(world_model="categorical", epochs=10), seed=0)

@@ -15,19 +15,16 @@ random are not counted. ``--override`` measures a variant, e.g.
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 from pathlib import Path
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-import reference as ref  # noqa: E402
-
-from adhoc_torchrl.experiment.config import compose_config, team_options  # noqa: E402
-from adhoc_torchrl.experiment.protocol import Experiment  # noqa: E402
-from adhoc_torchrl.envs.registry import make_team  # noqa: E402
-from adhoc_torchrl.envs.rules import captured, sample_start_positions, transition  # noqa: E402
+from adhoc_torchrl.envs.registry import make_team
+from adhoc_torchrl.envs.rules import captured, sample_start_positions, transition
+from adhoc_torchrl.experiment.config import compose_config, team_options
+from adhoc_torchrl.experiment.protocol import Experiment
+from adhoc_torchrl.testing import reference as ref
 
 
 def visited_states(team, size: int, starts: int, steps: int, generator: torch.Generator) -> torch.Tensor:

@@ -2,7 +2,7 @@ import pytest
 import torch
 
 from adhoc_torchrl.learning.buffer import TRANSITION_KEYS, make_transition_buffer, rollout_transitions
-from play import random_play
+from adhoc_torchrl.testing.play import random_play
 from adhoc_torchrl.learning.losses import CategoricalWorldModelLoss, MSEWorldModelLoss, TeammateLoss
 from adhoc_torchrl.learning.models import CategoricalWorldModel, TeammateModel, WorldModel
 

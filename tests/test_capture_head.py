@@ -13,10 +13,10 @@ import random
 import pytest
 import torch
 
-import reference as ref
+from adhoc_torchrl.testing import reference as ref
 from adhoc_torchrl.learning.buffer import rollout_transitions
 from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
-from play import random_play
+from adhoc_torchrl.testing.play import random_play
 
 SIZE = 5
 

@@ -6,13 +6,12 @@ import torch
 from tensordict import TensorDict
 
 from adhoc_torchrl.agents.registry import AGENTS
-from adhoc_torchrl.experiment.config import ConfigError, validate
 from adhoc_torchrl.agents.dqn import DQNAgent
+from adhoc_torchrl.cli import preflight
+from adhoc_torchrl.experiment.config import ConfigError, compose_config, validate
 from adhoc_torchrl.experiment.evaluation import evaluation_start_states
 from adhoc_torchrl.experiment.protocol import CHECKPOINT, Experiment, run
 from adhoc_torchrl.envs.registry import TEAMS
-from conftest import compose_config
-from test_train_cli import train
 
 QUIET = ("logger.tensorboard=false",)
 # Small and quick: 5x5, epsilon annealed within the first dozen episodes.
@@ -115,10 +114,11 @@ def test_bad_hyperparameters_are_one_line_errors(override, message):
         Experiment(cfg, None)
 
 
-def test_bad_hyperparameter_on_the_command_line(tmp_path):
-    result = train("agent=dqn", "agent.lr=0", cwd=tmp_path)
-    lines = result.stderr.strip().splitlines()
-    assert result.returncode != 0 and len(lines) == 1 and "agent.lr=0 is invalid: must be > 0" in lines[0], result.stderr
+def test_bad_hyperparameter_on_the_command_line(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ConfigError, match="agent.lr=0 is invalid: must be > 0") as error:
+        preflight(["agent=dqn", "agent.lr=0"])
+    assert "\n" not in str(error.value) and not any(tmp_path.iterdir())
 
 
 def test_checkpoint_holds_the_transitions_not_the_whole_storage():

@@ -5,7 +5,7 @@ import torch
 
 from adhoc_torchrl.learning.buffer import rollout_transitions
 from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
-from play import random_play
+from adhoc_torchrl.testing.play import random_play
 
 
 @pytest.fixture(scope="module")

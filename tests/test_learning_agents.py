@@ -2,7 +2,7 @@
 world and teammate models capture the prey far sooner than a random ad hoc agent,
 scored on the same evaluation start states."""
 from adhoc_torchrl.experiment.protocol import run
-from conftest import compose_config
+from adhoc_torchrl.experiment.config import compose_config
 
 # 5x5 with the greedy team, episodes capped at 60 steps, 64 playouts; five epochs
 # over the buffer after each episode, so that ten episodes are enough to learn from.

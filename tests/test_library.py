@@ -7,14 +7,14 @@ import math
 import pytest
 import torch
 
-from adhoc_torchrl.experiment.config import compose_config
+from adhoc_torchrl.cli import preflight
+from adhoc_torchrl.experiment.config import ConfigError, compose_config
 from adhoc_torchrl.experiment.protocol import Experiment
 from adhoc_torchrl.learning.buffer import rollout_transitions
 from adhoc_torchrl.learning.config import LearnerConfig, LibraryConfig
 from adhoc_torchrl.learning.library import TeammateLibrary, floored, updated_belief
 from adhoc_torchrl.learning.models import TeammateModel
-from play import random_play
-from test_train_cli import train
+from adhoc_torchrl.testing.play import random_play
 
 SIZE = 5
 
@@ -117,8 +117,8 @@ def test_until_it_refuses_an_episode_the_library_agent_is_mcts(tmp_path):
     assert not math.isclose(lib_results["evaluations"][0]["mean"], 30.0)  # it captured: the run was not vacuous
 
 
-def test_a_bad_library_setting_is_one_line(tmp_path):
-    result = train("agent=mcts_library", "agent.patience=0", cwd=tmp_path)
-    assert result.returncode != 0
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and "agent.patience=0 is invalid: must be an integer >= 1" in lines[0], result.stderr
+def test_a_bad_library_setting_is_one_line(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ConfigError, match="agent.patience=0 is invalid: must be an integer >= 1") as error:
+        preflight(["agent=mcts_library", "agent.patience=0"])
+    assert "\n" not in str(error.value) and not any(tmp_path.iterdir())

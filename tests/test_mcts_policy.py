@@ -13,7 +13,7 @@ from adhoc_torchrl.planning.simulators import (
     plastic_nn_simulator,
     plastic_simulator,
 )
-import reference as ref
+from adhoc_torchrl.testing import reference as ref
 from adhoc_torchrl.envs.registry import make_team
 from adhoc_torchrl.envs.teams import greedy
 from adhoc_torchrl.envs.rules import captured, sample_start_positions

@@ -3,11 +3,11 @@ import math
 import pytest
 import torch
 
-import reference as ref
+from adhoc_torchrl.testing import reference as ref
 
 from adhoc_torchrl.learning.buffer import rollout_transitions
 from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
-from play import random_play
+from adhoc_torchrl.testing.play import random_play
 from adhoc_torchrl.learning.models import (
     TeammateModel,
     WorldModel,

@@ -22,7 +22,7 @@ import pytest
 from adhoc_torchrl.envs import probabilistic, registry, rules, teams
 from adhoc_torchrl.experiment.protocol import Experiment
 from adhoc_torchrl.planning import search
-from conftest import compose_config
+from adhoc_torchrl.experiment.config import compose_config
 
 FAST = (
     "world='5'",

@@ -1,7 +1,7 @@
 import pytest
 import torch
 
-import reference as ref
+from adhoc_torchrl.testing import reference as ref
 from adhoc_torchrl.envs.paths import breadth_first_step, certified_first_step, first_step_on_shortest_path
 from adhoc_torchrl.envs.rules import sample_start_positions
 

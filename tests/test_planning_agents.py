@@ -3,7 +3,7 @@ import pytest
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.agents.registry import make_agent
 from adhoc_torchrl.planning.policy import MCTSPolicy
-from conftest import compose_config
+from adhoc_torchrl.experiment.config import compose_config
 
 
 @pytest.mark.parametrize("name, learns", [("plastic", False), ("plastic_nn", True), ("mcts", True)])

@@ -5,7 +5,7 @@ import torch
 
 from adhoc_torchrl.experiment.checkpoint import CheckpointError
 from adhoc_torchrl.experiment.protocol import CHECKPOINT, Experiment, run
-from conftest import compose_config
+from adhoc_torchrl.experiment.config import compose_config
 
 
 def test_non_learning_agent_is_evaluated_once_for_every_checkpoint(tmp_path):

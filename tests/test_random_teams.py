@@ -9,8 +9,8 @@ import pytest
 import torch
 from scipy.stats import chi2
 
-import reference as ref
-from play import team_states
+from adhoc_torchrl.testing import reference as ref
+from adhoc_torchrl.testing.play import team_states
 from adhoc_torchrl.envs.probabilistic import (
     greedy_probabilistic, greedy_probabilistic_probs, probabilistic, probabilistic_probs,
 )

@@ -6,7 +6,6 @@ Re-record (``python tests/test_recorded_scores.py``) only in a change that means
 to move numbers, and say so in its message.
 """
 import json
-import sys
 from pathlib import Path
 
 import pytest
@@ -43,7 +42,6 @@ def test_seeded_scores_are_the_recorded_ones(case, tmp_path):
 if __name__ == "__main__":
     import tempfile
 
-    sys.path.insert(0, str(Path(__file__).parent))
     with tempfile.TemporaryDirectory() as root:
         recorded = {case: scores(case, Path(root) / case) for case in CASES}
     RECORDED.write_text(json.dumps(recorded, indent=1) + "\n")

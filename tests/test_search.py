@@ -2,8 +2,8 @@ import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from mdps import BACK, FORWARD, SAFE, gamble, race
-from sequential_uct import Node, sequential_uct
+from adhoc_torchrl.testing.tabular_mdps import BACK, FORWARD, SAFE, gamble, race
+from adhoc_torchrl.testing.sequential_uct import Node, sequential_uct
 
 from adhoc_torchrl.planning.action_selection import uct_select
 from adhoc_torchrl.planning.search import uct_search

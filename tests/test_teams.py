@@ -1,8 +1,8 @@
 import pytest
 import torch
 
-import reference as ref
-from play import team_states
+from adhoc_torchrl.testing import reference as ref
+from adhoc_torchrl.testing.play import team_states
 from adhoc_torchrl.envs.registry import make_team
 from adhoc_torchrl.envs.teams import aware, greedy
 from adhoc_torchrl.envs.torus import ACTION_NAMES, DOWN, LEFT, RIGHT, UP

@@ -6,7 +6,7 @@ from hypothesis import given, settings, strategies as st
 from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
-import reference as ref
+from adhoc_torchrl.testing import reference as ref
 from adhoc_torchrl.envs.pursuit_env import PursuitEnv
 from adhoc_torchrl.envs.rules import apply_moves, captured, sample_start_positions, transition
 

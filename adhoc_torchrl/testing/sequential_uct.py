@@ -1,6 +1,6 @@
 """Plain sequential UCT: a Python tree, one playout at a time, the simulator
 called with batch 1. The oracle the batched search is checked against, and the
-baseline of ``bench/planner.py``. Written from the rules in ``search.py``'s
+baseline of ``bench/planner.py``. Written from the rules in ``planning/search.py``'s
 docstring, sharing no code with it.
 """
 from __future__ import annotations

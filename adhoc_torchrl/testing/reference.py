@@ -1,6 +1,6 @@
 """Plain single-world pure-Python pursuit rules and teams: the oracle for the tests
-and the baseline of ``bench/env_throughput.py``. Written from SPEC.md directly,
-sharing no code with the package.
+and the baseline of ``bench/env_throughput.py``. Written from docs/world.md directly,
+sharing no code with the rest of the package.
 
 A state is a list of five (x, y) tuples: prey, then predators 0..3.
 Actions: 0 up (y+1), 1 down (y-1), 2 left (x-1), 3 right (x+1), 4 stay.
@@ -25,7 +25,7 @@ def dist(a, b, n):
     return min(ax, n - ax) + min(ay, n - ay)
 
 
-# The prey's neighbour cells are scanned right, left, up, down (SPEC.md §2).
+# The prey's neighbour cells are scanned right, left, up, down (docs/world.md).
 SCAN = (3, 2, 0, 1)
 
 
@@ -148,7 +148,7 @@ class Queued:
 
 
 def thesis_astar(me, dest, blocked, n, tested=None):
-    """SPEC.md §2's A* of the thesis code: the first move or None.
+    """The thesis code's A* (docs/world.md): the first move or None.
 
     The start's open neighbours are queued with priority 1 + distance to the
     destination; every later cell with steps + distance from the *start*. Ties
