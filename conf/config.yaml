@@ -42,7 +42,7 @@ hydra:
 
       Resume: the same command with hydra.run.dir=<run dir> (or the same hydra.sweep.dir=<dir>).
       Report: python -m adhoc_torchrl.experiment.report <multirun dir> [--out DIR]
-      The thesis's whole table, resumable, with its report: python -m adhoc_torchrl.reproduce [--jobs 2]
+      The thesis's whole table, resumable, with its report: python -m adhoc_torchrl.experiment.reproduce [--jobs 2]
   job_logging:            # the run's lines on the console as they are, and with a time in <run dir>/train.log
     version: 1
     formatters:

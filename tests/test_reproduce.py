@@ -1,5 +1,6 @@
-"""The one-command table (adhoc_torchrl/reproduce.py): it runs, reports, and continues
-where an interrupted session left it."""
+"""The one-command table (adhoc_torchrl/experiment/reproduce.py): it refuses bad input
+before writing anything, runs, reports, says how long each job has left from the job's
+own progress, and continues where an interrupted session left it."""
 import json
 import os
 import signal
@@ -8,20 +9,102 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
+from adhoc_torchrl.experiment import reproduce
+from adhoc_torchrl.experiment.reproduce import Job, Monitor, Pace, main
+
 ROOT = Path(__file__).resolve().parents[1]
-QUICK = ["--agents", "mcts", "handcoded", "random", "--sizes", "5", "--teams", "greedy", "--jobs", "1",
-         "--every", "1", "eval.episodes=4", "planner.playouts=16", "world.max_steps=30", "train.evaluate_after=[1,3]",
+SMALL = ["eval.episodes=4", "planner.playouts=16", "world.max_steps=30", "train.evaluate_after=[1,3]",
          "logger.tensorboard=false"]
+QUICK = ["--agents", "mcts", "handcoded", "random", "--sizes", "5", "--teams", "greedy", "--jobs", "1", "--every", "1",
+         *SMALL]
 
 
-def reproduce(tmp_path: Path, *args: str) -> subprocess.Popen:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.Popen([sys.executable, "-m", "adhoc_torchrl.reproduce", "--runs", "runs", "--out", "out", *args],
-                            cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+@pytest.mark.parametrize("args, message", [
+    (["--jobs", "0"], "--jobs=0 is invalid: must be an integer >= 1"),
+    (["--jobs", "two"], "--jobs=two is invalid: must be an integer >= 1"),
+    (["--agents", "mcts", "nope"], "--agents nope is not available: choose one of dqn, handcoded, mcts, mcts_library, "
+                                   "plastic, plastic_nn, random"),
+    (["--sizes", "7"], "--sizes 7 is not available: choose one of 5, 10, 20"),
+    (["--teams", "nobody"], "--teams nobody is not available: choose one of"),
+    (["--every", "0"], "--every=0 is invalid: must be a number > 0"),
+    (["agent=dqn"], "override 'agent=dqn' is invalid"),
+    (["eval.episodes=-5"], "eval.episodes=-5 is invalid: must be an integer >= 1"),
+    (["planner.nope=1"], "planner.nope is not a setting"),
+    (["--bogus"], "unrecognized arguments: --bogus"),
+])
+def test_a_bad_option_is_refused_in_one_line_and_writes_nothing(args, message, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["--runs", "runs", "--out", "out", *args]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.strip().splitlines()) == 1 and err.startswith("error: ") and message in err, err
+    assert "usage:" not in err and list(tmp_path.iterdir()) == []
 
 
+def test_a_one_job_rehearsal_runs_and_is_published(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("PYTHONPATH", str(ROOT))
+    args = ["--runs", "runs", "--out", "out", "--agents", "random", "--sizes", "5", "--teams", "greedy", "--jobs", "1",
+            *SMALL]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "1 jobs, 1 side by side" in out and "done: random greedy 5:" in out
+    published = tmp_path / "out"
+    assert {"report.md", "report.csv", "table.json", "chart_greedy_5.png"} <= {p.name for p in published.iterdir()}
+    assert [p.name for p in (published / "runs").iterdir()] == ["0_random_greedy_5"]
+    table = json.loads((published / "table.json").read_text())
+    assert table["command"].startswith("python -m adhoc_torchrl.experiment.reproduce") and table["seed"] == 0
+    assert table["overrides"] == SMALL and len(table["sessions"]) == 1 and table["machine"]["cores"] >= 1
+    assert "| greedy | 5 | random |" in (published / "report.md").read_text()
+
+
+def test_time_left_is_the_jobs_own_pace_since_it_first_moved():
+    pace = Pace(None)
+    pace.observe(None, now=10.0)  # not started
+    assert not pace.running and pace.seconds_left() is None
+    pace.observe(0.1, now=20.0)  # first seen moving
+    assert pace.running and pace.seconds_left() is None  # one point: no pace yet
+    pace.observe(0.3, now=120.0)  # 0.2 in 100 s
+    assert pace.seconds_left() == pytest.approx(0.7 * 100 / 0.2)
+    pace.observe(1.0, now=300.0)
+    assert not pace.running
+
+
+def write_progress(runs: Path, name: str, episode: int, evaluated: list[int], complete: bool = False) -> None:
+    (runs / name).mkdir(parents=True, exist_ok=True)
+    (runs / name / "progress.json").write_text(json.dumps({
+        "episode": episode, "episodes": 10, "evaluated": evaluated, "schedule": [1, 10], "complete": complete,
+        "evaluating": None}))
+
+
+def test_the_status_line_estimates_each_running_job_and_counts_a_stalled_one_as_waiting(tmp_path, monkeypatch):
+    now = [0.0]
+    monkeypatch.setattr(reproduce.time, "monotonic", lambda: now[0])
+    jobs = [Job("mcts", "greedy", 5), Job("dqn", "greedy", 5), Job("plastic", "greedy", 5)]
+    write_progress(tmp_path, "1_dqn_greedy_5", episode=4, evaluated=[1])  # left part-way by an earlier session
+    monitor = Monitor(jobs, tmp_path)
+    write_progress(tmp_path, "0_mcts_greedy_5", episode=1, evaluated=[1])
+    now[0] = 60.0
+    line = monitor.line()  # mcts seen moving once, dqn unchanged
+    assert "mcts greedy 5 (episode 1/10, evaluated 1/2; estimating)" in line and "dqn" not in line
+    assert line.endswith("; 2 to run after them")
+    write_progress(tmp_path, "0_mcts_greedy_5", episode=3, evaluated=[1])
+    now[0] = 120.0
+    line = monitor.line()  # mcts trained 2 of 10 episodes (0.3 of its progress) in 60 s
+    left = (1 - (0.3 * 0.3 + 0.7 * 0.5)) * 60 / (0.3 * 0.2)
+    assert f"about {reproduce.clock(left)} left" in line and line.startswith("[0:02] 0/3 jobs complete")
+
+
+@pytest.mark.slow
 def test_an_interrupted_table_continues_and_is_published(tmp_path):
-    first = reproduce(tmp_path, *QUICK)
+    def start(*args: str) -> subprocess.Popen:
+        env = {**os.environ, "PYTHONPATH": str(ROOT)}
+        return subprocess.Popen([sys.executable, "-m", "adhoc_torchrl.experiment.reproduce", "--runs", "runs", "--out",
+                                 "out", *args], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True)
+
+    first = start(*QUICK)
     progress = tmp_path / "runs" / "0_mcts_greedy_5" / "progress.json"
     deadline = time.monotonic() + 120
     while not progress.exists() and time.monotonic() < deadline:  # the first job has a checkpoint
@@ -34,7 +117,7 @@ def test_an_interrupted_table_continues_and_is_published(tmp_path):
     episode = json.loads(progress.read_text())["episode"]
     assert episode < 3  # stopped part-way
 
-    second = reproduce(tmp_path, *QUICK)
+    second = start(*QUICK)
     out, err = second.communicate(timeout=300)
     assert second.returncode == 0, err
     assert "3/3 jobs complete" in out and "done: mcts greedy 5:" in out
@@ -48,19 +131,10 @@ def test_an_interrupted_table_continues_and_is_published(tmp_path):
     assert {p.name for p in (published / "runs" / runs[0]).iterdir()} == {"results.json", "config.yaml", "train.log"}
     table = json.loads((published / "table.json").read_text())
     assert len(table["sessions"]) == 2 and table["wall_seconds"] > 0 and table["seed"] == 0
-    assert table["command"].startswith("python -m adhoc_torchrl.reproduce") and table["machine"]["cores"] >= 1
+    assert table["command"].startswith("python -m adhoc_torchrl.experiment.reproduce")
     assert "| greedy | 5 | mcts |" in (published / "report.md").read_text()
 
     # the same command on a complete table runs nothing and publishes again
-    third = reproduce(tmp_path, *QUICK)
+    third = start(*QUICK)
     out, err = third.communicate(timeout=120)
     assert third.returncode == 0 and "3 already complete" in out, err
-
-
-def test_a_bad_option_is_refused_in_one_line(tmp_path):
-    for args, message in ((["--jobs", "0"], "--jobs=0 is invalid: must be an integer >= 1"),
-                          (["agent=dqn"], "override 'agent=dqn' is invalid")):
-        result = reproduce(tmp_path, *args)
-        _, err = result.communicate(timeout=60)
-        assert result.returncode == 2 and message in err
-    assert not (tmp_path / "runs").exists()

@@ -1,16 +1,20 @@
 """The thesis's whole table in one command: every agent with both teams on the three
 world sizes, evaluated after 1, 50 and 200 training episodes, then its report.
 
-    python -m adhoc_torchrl.reproduce [--jobs 2] [--runs outputs/thesis-table] [--out results/thesis-table]
-                                      [--agents ...] [--teams ...] [--sizes ...] [override ...]
+    adhoc-reproduce [--jobs 2] [--runs outputs/thesis-table] [--out results/thesis-table]
+                    [--agents ...] [--teams ...] [--sizes ...] [override ...]
+
+(or ``python -m adhoc_torchrl.experiment.reproduce``).
 
 The table is one Hydra sweep (``adhoc-train -m``; with ``--jobs`` above 1 the joblib
 launcher runs that many jobs side by side, one torch thread each) in the ``--runs``
 directory, its log in ``<runs>/sweep.log``. While it runs, a line every ``--every``
 seconds says how many jobs are complete, where the running ones are and about how long
-the rest will take. Running the same command again continues: complete jobs are
-skipped, the others resume from their last checkpoint (an evaluation from its last
-snapshot). Once every job is complete it writes to ``--out`` the report (``report.md``,
+each has left, extrapolated from its own progress in this session. Every option and
+override is checked, for every job, before anything is written: a bad one is refused in
+one line. Running the same command again continues: complete jobs are skipped, the
+others resume from their last checkpoint (an evaluation from its last snapshot). Once
+every job is complete it writes to ``--out`` the report (``report.md``,
 ``report.csv``, the charts), each run's ``results.json``, resolved ``config.yaml`` and
 ``train.log``, and ``table.json``: the command, seed, wall time (summed over the
 sessions it ran in) and the machine. Overrides (``key=value``) go to every job, so
@@ -31,24 +35,16 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-from adhoc_torchrl.experiment.config import available_cores
+from adhoc_torchrl.cli import preflight
+from adhoc_torchrl.experiment.checkpoint import CheckpointError
+from adhoc_torchrl.experiment.config import ConfigError, available_cores, group_options
 from adhoc_torchrl.experiment.signals import Terminated, sigterm_as_interrupt
 
+PROG = "python -m adhoc_torchrl.experiment.reproduce"
 AGENTS = ("mcts", "plastic_nn", "dqn", "plastic", "random", "handcoded")  # the costliest first
 TEAMS = ("greedy", "aware")
 SIZES = (20, 10, 5)
-
-# Minutes per job from bench/protocol.py on a 2-core machine (greedy, aware), before the
-# planner's bf16 networks: only their ratios matter, the estimate rescales them by how
-# long the finished work took.
-EXPECTED_MINUTES = {
-    ("mcts", 5): (1.7, 4.4), ("mcts", 10): (77.3, 32.4), ("mcts", 20): (101.4, 42.9),
-    ("plastic_nn", 5): (2.4, 2.2), ("plastic_nn", 10): (17.6, 6.0), ("plastic_nn", 20): (27.1, 16.1),
-    ("dqn", 5): (0.3, 1.1), ("dqn", 10): (2.9, 3.6), ("dqn", 20): (6.7, 6.9),
-    ("plastic", 5): (0.1, 0.3), ("plastic", 10): (0.4, 1.6), ("plastic", 20): (1.4, 3.4),
-}
-START_MINUTES = 0.1  # a job's start-up, whatever it runs
-TRAINING_SHARE = 0.3  # of a learning job's time; its evaluations share the rest
+TRAINING_SHARE = 0.3  # the share of a learning job's progress its training stands for; its evaluations the rest
 FINISHED_SECONDS = 10.0  # how often the monitor looks for finished jobs (a glob and a read per job)
 
 
@@ -57,8 +53,6 @@ class Job:
 
     def __init__(self, agent: str, team: str, size: int):
         self.agent, self.team, self.size = agent, team, size
-        learned = EXPECTED_MINUTES.get((agent, size), (0.0, 0.0))[TEAMS.index(team) if team in TEAMS else 0]
-        self.expected = START_MINUTES + learned
 
     @property
     def name(self) -> str:
@@ -77,7 +71,8 @@ class Job:
             return None
 
     def done_fraction(self, progress: dict | None) -> float:
-        """How much of the job is done, as a share of its expected time."""
+        """How much of the job is done: its training episodes and its evaluations (the
+        one under way by its episodes ended and steps played), from 0 to 1."""
         if progress is None:
             return 0.0
         if progress["complete"]:
@@ -91,17 +86,16 @@ class Job:
         return TRAINING_SHARE * trained + (1 - TRAINING_SHARE) * evaluated
 
 
-def sweep_command(args: argparse.Namespace) -> list[str]:
-    """The sweep, as ``adhoc-train -m`` takes it; agents vary slowest, so the costliest
-    jobs start first."""
-    command = [
-        sys.executable, "-m", "adhoc_torchrl.cli", "-m",
-        f"agent={','.join(args.agents)}", f"world={','.join(map(str, args.sizes))}", f"team={','.join(args.teams)}",
+def sweep_arguments(args: argparse.Namespace) -> list[str]:
+    """The sweep's command line, as ``adhoc-train -m`` takes it; agents vary slowest, so
+    the costliest jobs start first."""
+    arguments = [
+        "-m", f"agent={','.join(args.agents)}", f"world={','.join(map(str, args.sizes))}", f"team={','.join(args.teams)}",
         f"seed={args.seed}", f"hydra.sweep.dir={args.runs}",
     ]
     if args.jobs > 1:
-        command += ["hydra/launcher=parallel", f"hydra.launcher.n_jobs={args.jobs}"]
-    return command + list(args.overrides)
+        arguments += ["hydra/launcher=parallel", f"hydra.launcher.n_jobs={args.jobs}"]
+    return arguments + list(args.overrides)
 
 
 class Sessions:
@@ -139,38 +133,78 @@ def clock(seconds: float) -> str:
     return f"{minutes // 60}:{minutes % 60:02d}"
 
 
+class Pace:
+    """A job's progress in this session: where it stood when it was first seen moving,
+    and where it stands now, each with the time it was seen."""
+
+    def __init__(self, fraction: float | None):
+        self.fraction, self.seen = fraction, time.monotonic()
+        self.moved: tuple[float, float] | None = None  # (time, fraction) of its first move
+
+    def observe(self, fraction: float | None, now: float) -> None:
+        if self.moved is None and fraction is not None and fraction != self.fraction:
+            self.moved = (now, fraction)
+        self.fraction, self.seen = fraction, now
+
+    @property
+    def running(self) -> bool:
+        return self.moved is not None and self.fraction is not None and self.fraction < 1.0
+
+    def seconds_left(self) -> float | None:
+        """The rest of the job at the pace it has kept since it first moved; None until it
+        has moved twice."""
+        if self.moved is None or self.fraction is None or self.fraction <= self.moved[1]:
+            return None
+        return (1.0 - self.fraction) * (self.seen - self.moved[0]) / (self.fraction - self.moved[1])
+
+
 class Monitor:
-    """Status lines: jobs complete, the running ones, and an estimate of the time left
-    from the expected minutes rescaled by this session's pace."""
+    """Status lines: jobs complete, the running ones with how far each is and how long it
+    has left at its own pace, and how many are still to run.
+
+    A job counts as running once its progress changes in this session: a job that an
+    earlier session left part-way waits for its turn like one not started."""
 
     def __init__(self, jobs: list[Job], runs: Path):
         self.jobs, self.runs = jobs, runs
-        self.total = sum(j.expected for j in jobs)
-        self.reported: set[str] = set()
         self.began = time.monotonic()
-        self.done_at_start = self.done_work()
-        self.reported = {j.name for j in jobs if j.done_fraction(j.progress(runs)) == 1.0}
+        self.progress = {j.name: j.progress(runs) for j in jobs}
+        self.paces = {j.name: Pace(self.fraction(j)) for j in jobs}
+        self.reported = {j.name for j in jobs if self.fraction(j) == 1.0}
 
-    def done_work(self) -> float:
-        return sum(j.expected * j.done_fraction(j.progress(self.runs)) for j in self.jobs)
+    def fraction(self, job: Job) -> float | None:
+        progress = self.progress[job.name]
+        return None if progress is None else job.done_fraction(progress)
+
+    def look(self) -> None:
+        """Read every job's progress once."""
+        now = time.monotonic()
+        for job in self.jobs:
+            self.progress[job.name] = job.progress(self.runs)
+            self.paces[job.name].observe(self.fraction(job), now)
 
     def line(self) -> str:
-        states = [(j, j.progress(self.runs)) for j in self.jobs]
-        complete = [j for j, p in states if j.done_fraction(p) == 1.0]
-        running = [f"{j.name} ({where(p)})" for j, p in states if p is not None and not p["complete"]]
-        done, elapsed = self.done_work(), time.monotonic() - self.began
-        pace = (done - self.done_at_start) / elapsed if elapsed > 0 else 0.0
-        left = f"about {clock((self.total - done) / pace)} left" if pace > 0 else "time left: estimating"
+        self.look()
+        complete = [j for j in self.jobs if self.fraction(j) == 1.0]
+        elapsed = f"[{clock(time.monotonic() - self.began)}] {len(complete)}/{len(self.jobs)} jobs complete"
         if len(complete) == len(self.jobs):
-            return f"[{clock(elapsed)}] {len(complete)}/{len(self.jobs)} jobs complete"
-        return (f"[{clock(elapsed)}] {len(complete)}/{len(self.jobs)} jobs complete; "
-                f"running: {', '.join(running) or 'starting'}; {left}")
+            return elapsed
+        running = []
+        for job in self.jobs:
+            pace = self.paces[job.name]
+            if pace.running:
+                left = pace.seconds_left()
+                running.append(f"{job.name} ({where(self.progress[job.name])}; "
+                               f"{'estimating' if left is None else f'about {clock(left)} left'})")
+        waiting = len(self.jobs) - len(complete) - len(running)
+        return f"{elapsed}; running: {', '.join(running) or 'starting'}; {waiting} to run after them"
 
     def finished_since(self) -> list[str]:
         """A line per job completed since the last call, with its scores."""
+        self.look()
         lines = []
         for job in self.jobs:
-            if job.name in self.reported or job.done_fraction(job.progress(self.runs)) < 1.0:
+            if job.name in self.reported or self.fraction(job) != 1.0:
                 continue
             self.reported.add(job.name)
             results = json.loads((job.directory(self.runs) / "results.json").read_text())
@@ -242,38 +276,97 @@ def _commit() -> str | None:
     return head.stdout.strip() if head.returncode == 0 else None
 
 
+class Refused(Exception):
+    """A bad option or override; the message is one line. Not a ValueError, which argparse
+    would catch in a type and restate as "invalid value" after the option's name."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse whose refusals are a ``Refused`` (one line) rather than the usage and an exit."""
+
+    def error(self, message: str):
+        raise Refused(f"{message} ({PROG} --help lists the options)")
+
+
+def whole_number(option: str, minimum: int):
+    """An argparse type: an integer >= ``minimum``, refused as ``--option=value``."""
+    def parse(value: str) -> int:
+        try:
+            number = int(value)
+        except ValueError:
+            number = None
+        if number is None or number < minimum:
+            raise Refused(f"{option}={value} is invalid: must be an integer >= {minimum}")
+        return number
+    return parse
+
+
+def positive(option: str):
+    """An argparse type: a number > 0, refused as ``--option=value``."""
+    def parse(value: str) -> float:
+        try:
+            number = float(value)
+        except ValueError:
+            number = None
+        if number is None or not number > 0:
+            raise Refused(f"{option}={value} is invalid: must be a number > 0")
+        return number
+    return parse
+
+
+def check_choices(option: str, values: list[str], group: str) -> None:
+    """Each of ``values`` names a config of ``group`` (``conf/<group>/``)."""
+    options = group_options(group)
+    for value in values:
+        if value not in options:
+            raise Refused(f"{option} {value} is not available: choose one of {', '.join(options)}")
+
+
 def parse(argv: list[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="python -m adhoc_torchrl.reproduce", description=__doc__.splitlines()[0])
-    parser.add_argument("--jobs", type=int, default=available_cores(), help="jobs side by side (default: the cores)")
+    """The options and overrides, each checked, the overrides for every job of the sweep
+    as ``adhoc-train`` checks them; a bad one raises ``Refused``."""
+    parser = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser.add_argument("--jobs", type=whole_number("--jobs", 1), default=available_cores(),
+                        help="jobs side by side (default: the cores)")
     parser.add_argument("--runs", type=Path, default=Path("outputs/thesis-table"), help="the sweep directory")
     parser.add_argument("--out", type=Path, default=Path("results/thesis-table"), help="where the report goes")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=whole_number("--seed", 0), default=0)
     parser.add_argument("--agents", nargs="+", default=list(AGENTS))
     parser.add_argument("--teams", nargs="+", default=list(TEAMS))
-    parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
-    parser.add_argument("--every", type=float, default=60.0, help="seconds between status lines")
+    parser.add_argument("--sizes", nargs="+", default=list(map(str, SIZES)))
+    parser.add_argument("--every", type=positive("--every"), default=60.0, help="seconds between status lines")
     parser.add_argument("overrides", nargs="*", help="key=value settings for every job")
     args = parser.parse_args(argv)
-    if args.jobs < 1:
-        parser.error(f"--jobs={args.jobs} is invalid: must be an integer >= 1")
+    check_choices("--agents", args.agents, "agent")
+    check_choices("--teams", args.teams, "team")
+    check_choices("--sizes", args.sizes, "world")
+    args.sizes = [int(size) for size in args.sizes]  # the world configs are named by their size
     bad = [o for o in args.overrides if "=" not in o or o.startswith(("agent=", "team=", "world=", "seed=", "hydra."))]
     if bad:
-        parser.error(f"override {bad[0]!r} is invalid: give key=value settings; the agents, teams, sizes and seed "
-                     "have their own options, and the directories are --runs and --out")
+        raise Refused(f"override {bad[0]!r} is invalid: give key=value settings; the agents, teams, sizes and seed "
+                      "have their own options, and the directories are --runs and --out")
+    try:
+        preflight(sweep_arguments(args))
+    except (ConfigError, CheckpointError) as error:
+        raise Refused(str(error)) from None
     return args
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parse(argv)
-    args.runs.mkdir(parents=True, exist_ok=True)
-    command = shlex.join(["python", "-m", "adhoc_torchrl.reproduce", *(sys.argv[1:] if argv is None else argv)])
+    try:
+        args = parse(argv)
+    except Refused as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    command = shlex.join([*PROG.split(), *(sys.argv[1:] if argv is None else argv)])
     jobs = [Job(a, t, s) for a, s, t in itertools.product(args.agents, args.sizes, args.teams)]
     sessions = Sessions(args.runs, command)
     monitor = Monitor(jobs, args.runs)
     print(f"{len(jobs)} jobs, {args.jobs} side by side, in {args.runs} (log: {args.runs / 'sweep.log'}); "
           f"{len(monitor.reported)} already complete", flush=True)
     with open(args.runs / "sweep.log", "ab") as log:
-        sweep = subprocess.Popen(sweep_command(args), stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        sweep = subprocess.Popen([sys.executable, "-m", "adhoc_torchrl.cli", *sweep_arguments(args)], stdout=log,
+                                 stderr=subprocess.STDOUT, start_new_session=True)
     try:
         with sigterm_as_interrupt():
             watch(sweep, monitor, sessions, args.every)
