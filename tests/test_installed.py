@@ -8,9 +8,23 @@ import sys
 import zipfile
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def test_the_packages_listed_for_the_wheel_are_every_package_and_every_config():
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11 on
+    setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "adhoc_torchrl").rglob("__init__.py")}
+    assert set(setuptools["packages"]) == found | {"adhoc_torchrl.conf"}
+    assert setuptools["package-dir"] == {"adhoc_torchrl.conf": "conf"}
+    patterns = setuptools["package-data"]["adhoc_torchrl.conf"]
+    shipped = {p for pattern in patterns for p in (ROOT / "conf").glob(pattern)}
+    assert shipped == set((ROOT / "conf").rglob("*.yaml")) and shipped
+
+
+@pytest.mark.slow
 def test_the_wheel_ships_the_configs_and_runs_an_experiment_through_its_script(tmp_path):
     source = tmp_path / "source"  # a copy: building writes build/ and *.egg-info beside the sources
     source.mkdir()

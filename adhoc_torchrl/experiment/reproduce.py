@@ -34,6 +34,7 @@ import sys
 import time
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Callable
 
 from adhoc_torchrl.cli import preflight
 from adhoc_torchrl.experiment.checkpoint import CheckpointError
@@ -288,28 +289,16 @@ class OneLineParser(argparse.ArgumentParser):
         raise Refused(f"{message} ({PROG} --help lists the options)")
 
 
-def whole_number(option: str, minimum: int):
-    """An argparse type: an integer >= ``minimum``, refused as ``--option=value``."""
-    def parse(value: str) -> int:
-        try:
-            number = int(value)
-        except ValueError:
-            number = None
-        if number is None or number < minimum:
-            raise Refused(f"{option}={value} is invalid: must be an integer >= {minimum}")
-        return number
-    return parse
-
-
-def positive(option: str):
-    """An argparse type: a number > 0, refused as ``--option=value``."""
+def checked(option: str, convert: Callable[[str], float], allowed: str, ok: Callable[[float], bool]):
+    """An argparse type: ``convert`` of the value where ``ok`` holds, else refused as
+    ``--option=value`` with what is ``allowed``."""
     def parse(value: str) -> float:
         try:
-            number = float(value)
+            number = convert(value)
         except ValueError:
             number = None
-        if number is None or not number > 0:
-            raise Refused(f"{option}={value} is invalid: must be a number > 0")
+        if number is None or not ok(number):
+            raise Refused(f"{option}={value} is invalid: must be {allowed}")
         return number
     return parse
 
@@ -326,15 +315,16 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     """The options and overrides, each checked, the overrides for every job of the sweep
     as ``adhoc-train`` checks them; a bad one raises ``Refused``."""
     parser = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
-    parser.add_argument("--jobs", type=whole_number("--jobs", 1), default=available_cores(),
-                        help="jobs side by side (default: the cores)")
+    parser.add_argument("--jobs", type=checked("--jobs", int, "an integer >= 1", lambda n: n >= 1),
+                        default=available_cores(), help="jobs side by side (default: the cores)")
     parser.add_argument("--runs", type=Path, default=Path("outputs/thesis-table"), help="the sweep directory")
     parser.add_argument("--out", type=Path, default=Path("results/thesis-table"), help="where the report goes")
-    parser.add_argument("--seed", type=whole_number("--seed", 0), default=0)
+    parser.add_argument("--seed", type=checked("--seed", int, "an integer >= 0", lambda n: n >= 0), default=0)
     parser.add_argument("--agents", nargs="+", default=list(AGENTS))
     parser.add_argument("--teams", nargs="+", default=list(TEAMS))
     parser.add_argument("--sizes", nargs="+", default=list(map(str, SIZES)))
-    parser.add_argument("--every", type=positive("--every"), default=60.0, help="seconds between status lines")
+    parser.add_argument("--every", type=checked("--every", float, "a number > 0", lambda x: x > 0), default=60.0,
+                        help="seconds between status lines")
     parser.add_argument("overrides", nargs="*", help="key=value settings for every job")
     args = parser.parse_args(argv)
     check_choices("--agents", args.agents, "agent")
