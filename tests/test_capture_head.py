@@ -1,6 +1,6 @@
 """The capture head learns the task's terminal test from observed transitions.
 
-Labels come from ``reference.is_capture`` (SPEC.md §1 written out in plain
+Labels come from ``reference.is_capture`` (docs/world.md written out in plain
 Python), so the expectation shares no code with the package. The head is scored
 on held-out episodes and on states built next to a capture (three sides held,
 the fourth predator elsewhere), against an input-blind control: the same head

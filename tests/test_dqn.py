@@ -32,6 +32,7 @@ def test_policy_writes_a_greedy_action_at_any_batch_size():
         assert explored.shape == (batch,) and ((explored >= 0) & (explored < 4)).all()
 
 
+@pytest.mark.slow
 def test_learns_to_beat_random_on_the_same_start_states(tmp_path):
     after = ("train.evaluate_after=[30]", "eval.episodes=50")
     dqn = run(compose_config(*QUICK, *after), tmp_path / "dqn", progress=False)
@@ -44,7 +45,7 @@ def test_learns_to_beat_random_on_the_same_start_states(tmp_path):
     assert dqn["trained_episodes"] == 30
 
 
-@pytest.mark.parametrize("target", ["target_update=5", "target_update=soft"])
+@pytest.mark.parametrize("target", [pytest.param("target_update=5", marks=pytest.mark.slow), "target_update=soft"])
 def test_resume_is_exact(tmp_path, monkeypatch, target):
     # A tiny buffer that wraps round, frequent target updates, epsilon still annealing.
     cfg = compose_config(

@@ -17,7 +17,7 @@ def lengths(episodes):
     return [len(rollout_transitions(episodes[i])) for i in range(episodes.shape[0])]
 
 
-@pytest.mark.parametrize("kind", ["mse", "categorical"])
+@pytest.mark.parametrize("kind", ["mse", pytest.param("categorical", marks=pytest.mark.slow)])
 def test_observe_trains_on_the_whole_buffer(episodes, kind):
     learner = OnlineLearner(5, LearnerConfig(world_model=kind, batch_size=16, epochs=2), seed=0)
     seen = 0

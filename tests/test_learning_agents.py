@@ -1,14 +1,17 @@
 """agent=mcts learns: after a handful of training episodes its plans over the learned
 world and teammate models capture the prey far sooner than a random ad hoc agent,
 scored on the same evaluation start states."""
-from adhoc_torchrl.experiment.protocol import run
+import pytest
+
 from adhoc_torchrl.experiment.config import compose_config
+from adhoc_torchrl.experiment.protocol import run
 
 # 5x5 with the greedy team, episodes capped at 60 steps, 64 playouts; five epochs
 # over the buffer after each episode, so that ten episodes are enough to learn from.
 SMALL = ("world='5'", "world.max_steps=60", "eval.episodes=50", "train.evaluate_after=[10]", "logger.tensorboard=false")
 
 
+@pytest.mark.slow
 def test_mcts_beats_random_after_ten_episodes_on_the_same_start_states(tmp_path):
     mcts = run(
         compose_config("agent=mcts", "seed=0", "planner.playouts=64", "learner.epochs=5", *SMALL),

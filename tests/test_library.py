@@ -56,6 +56,7 @@ def library(seed: int = 0) -> TeammateLibrary:
                            torch.Generator().manual_seed(seed + 1))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_a_new_team_spawns_one_model_and_a_team_met_before_is_recognised(seed):
     lib = library(seed)
@@ -73,6 +74,7 @@ def test_a_new_team_spawns_one_model_and_a_team_met_before_is_recognised(seed):
     assert all(m["library/belief_0"] > 0.9 for m in back[1:]) and back[0]["library/owner"] == 0
 
 
+@pytest.mark.slow
 def test_one_odd_episode_spawns_nothing_and_teaches_no_model():
     lib = library()
     for e in episodes("greedy", 25, 0):
@@ -86,6 +88,7 @@ def test_one_odd_episode_spawns_nothing_and_teaches_no_model():
     assert any(not torch.equal(a, b) for a, b in zip(weights, lib.entries[0].model.parameters()))
 
 
+@pytest.mark.slow
 def test_a_saved_library_continues_exactly(tmp_path):
     greedy, aware = episodes("greedy", 25, 0), episodes("aware", 4, 100)
     straight = library()
@@ -102,6 +105,7 @@ def test_a_saved_library_continues_exactly(tmp_path):
         assert all(torch.equal(p, q) for p, q in zip(a.model.parameters(), b.model.parameters()))
 
 
+@pytest.mark.slow
 def test_until_it_refuses_an_episode_the_library_agent_is_mcts(tmp_path):
     small = ("world='5'", "eval.episodes=6", "world.max_steps=30", "planner.playouts=32", "train.evaluate_after=[4]",
              "logger.tensorboard=false")

@@ -145,6 +145,7 @@ def best_constant_capture_loss(truth: torch.Tensor, pos_weight: float) -> float:
     return -(pos_weight * n1 * math.log(q) + n0 * math.log(1 - q)) / (n1 + n0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind, factor", [("mse", 4.0), ("categorical", 2.0)])
 def test_world_model_fits_a_small_data_set(greedy_10x10, kind, factor):
     data = greedy_10x10[0][:256]
@@ -165,6 +166,7 @@ def test_world_model_fits_a_small_data_set(greedy_10x10, kind, factor):
     assert torch.equal(learner.world_model.capture_head.captured(data["next", "positions"]), truth)
 
 
+@pytest.mark.slow
 def test_teammate_model_fits_a_small_data_set(greedy_10x10):
     data = greedy_10x10[0][:256]
     learner = OnlineLearner(10, seed=0)
@@ -173,6 +175,7 @@ def test_teammate_model_fits_a_small_data_set(greedy_10x10):
     assert learner.teammate_loss(data)["loss_teammate"] < before / 3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["mse", "categorical"])
 def test_predators_predicted_exactly_on_held_out_collision_free_moves(greedy_10x10, kind):
     train_set, held = greedy_10x10

@@ -129,8 +129,8 @@ def test_the_guard_patches_every_holder(guard):
     assert all(hasattr(policy, "__wrapped__") for policy in registry.TEAMS.values())
 
 
-@pytest.mark.parametrize("world_model", ["mse", "categorical"])
-@pytest.mark.parametrize("rollout", ["random", "team"])
+@pytest.mark.parametrize("world_model, rollout", [("mse", "random"), *(pytest.param(*pair, marks=pytest.mark.slow) for pair in
+                                                  [("categorical", "random"), ("mse", "team"), ("categorical", "team")])])
 def test_mcts_never_reads_the_true_rules_or_team(guard, tmp_path, world_model, rollout):
     results = play(tmp_path, "agent=mcts", f"learner.world_model={world_model}", f"planner.rollout={rollout}")
     assert not guard.inside, dict(guard.inside)

@@ -19,7 +19,7 @@ def reference_first_steps(world, destinations, size):
     return [ref.aware_action(world, i, size, None, dest, held_destination="random", path="shortest") for i in range(4)]
 
 
-@pytest.mark.parametrize("size", [3, 4, 5, 6, 7, 10, 20])
+@pytest.mark.parametrize("size", [3, 4, 5, 6, 7, 10, pytest.param(20, marks=pytest.mark.slow)])
 def test_first_step_matches_reference_search(size, generator):
     positions = torch.cat((crowded_states(size, generator), sample_start_positions(1000, size, generator)))
     destinations = torch.randint(size, (positions.shape[0], 4, 2), generator=generator)

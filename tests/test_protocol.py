@@ -62,6 +62,7 @@ def test_end_to_end_run_directory(agent, tmp_path):
         assert {"library/models", "library/belief_0", "library/current", "library/spawned", "library/explained"} <= tags
 
 
+@pytest.mark.slow
 def test_interrupted_run_resumes_to_the_same_numbers(tmp_path, monkeypatch):
     overrides = ("agent=mcts", *FAST, "train.evaluate_after=[2,4]")
     straight = run(compose_config(*overrides), tmp_path / "straight", progress=False)

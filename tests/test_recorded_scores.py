@@ -1,6 +1,6 @@
-"""Seeded runs of every agent reproduce the scores recorded before the library was
-reorganised (tests/recorded_scores.json): a change that means to keep every
-number, such as a refactor, must leave these equal to the episode.
+"""Seeded runs of every agent give the scores in tests/recorded_scores.json: a change
+that means to keep every number, such as a refactor, must leave these equal to the
+episode. The hand-coded team's case runs by default; the others are in the slow set.
 
 Re-record (``python tests/test_recorded_scores.py``) only in a change that means
 to move numbers, and say so in its message.
@@ -34,7 +34,11 @@ def scores(case: str, run_dir: Path) -> list[list[int]]:
     return [evaluation["steps"] for evaluation in results["evaluations"]]
 
 
-@pytest.mark.parametrize("case", list(CASES))
+DEFAULT_SET = {"handcoded-greedy"}  # the cheap one: the team, the world and the evaluation, with no planner
+
+
+@pytest.mark.parametrize("case", [pytest.param(case, marks=() if case in DEFAULT_SET else pytest.mark.slow)
+                                  for case in CASES])
 def test_seeded_scores_are_the_recorded_ones(case, tmp_path):
     assert scores(case, tmp_path) == json.loads(RECORDED.read_text())[case]
 

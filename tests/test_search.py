@@ -86,6 +86,7 @@ def test_batched_agrees_with_sequential_oracle_within_sampling_error():
     assert ((batched.mean(0) - oracle.mean(0)).abs() <= 4 * se + 1e-9).all()
 
 
+@pytest.mark.slow
 def test_values_with_a_random_transition_converge_to_the_truth():
     mdp = gamble()
     truth = mdp.q_values()

@@ -41,7 +41,7 @@ def as_world(row) -> list[tuple[int, int]]:
 
 
 @pytest.mark.parametrize("variant", VARIANTS, ids=variant_id)
-@pytest.mark.parametrize("size", [3, 4, 5, 6, 10, 20])
+@pytest.mark.parametrize("size", [3, 4, 5, 6, *(pytest.param(size, marks=pytest.mark.slow) for size in (10, 20))])
 def test_deterministic_actions_match_reference(variant, size, generator):
     name, options = variant
     team = make_team(name, **options)
@@ -57,11 +57,11 @@ def test_deterministic_actions_match_reference(variant, size, generator):
     assert checked > 0.5 * 4 * len(states)
 
 
-@pytest.mark.parametrize("size", [5, 10, 20])
+@pytest.mark.parametrize("size", [5, *(pytest.param(size, marks=pytest.mark.slow) for size in (10, 20))])
 def test_aware_follows_the_thesis_path_search(size, generator):
     """The default aware team against the thesis code's A* itself, on states the
     team visits: exact wherever no other predator stands on a cell the search
-    around the prey alone tested, and close elsewhere (96-97% here; SPEC.md §2
+    around the prey alone tested, and close elsewhere (96-97% here; docs/world.md
     explains why a batched rule cannot replay the heap's ties exactly)."""
     states = team_states(aware, size, generator, batch=150, steps=15)
     actions = aware(states, size, generator).tolist()
