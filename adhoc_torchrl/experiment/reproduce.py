@@ -314,7 +314,7 @@ def check_choices(option: str, values: list[str], group: str) -> None:
 def parse(argv: list[str] | None) -> argparse.Namespace:
     """The options and overrides, each checked, the overrides for every job of the sweep
     as ``adhoc-train`` checks them; a bad one raises ``Refused``."""
-    parser = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog=PROG, description=" ".join(__doc__.split("\n\n")[0].split()))
     parser.add_argument("--jobs", type=checked("--jobs", int, "an integer >= 1", lambda n: n >= 1),
                         default=available_cores(), help="jobs side by side (default: the cores)")
     parser.add_argument("--runs", type=Path, default=Path("outputs/thesis-table"), help="the sweep directory")
