@@ -41,6 +41,7 @@ def test_the_wheel_ships_the_configs_and_runs_an_experiment_through_its_script(t
             "adhoc_torchrl/conf/hydra/launcher/parallel.yaml"} <= set(names)
     entry_points = zipfile.ZipFile(wheel).read(next(n for n in names if n.endswith("entry_points.txt"))).decode()
     assert "adhoc-train = adhoc_torchrl.cli:train" in entry_points and "adhoc-report" in entry_points
+    assert "adhoc-reproduce = adhoc_torchrl.experiment.reproduce:cli" in entry_points
 
     site = tmp_path / "site"
     subprocess.run([*pip, "install", "--no-deps", "--target", str(site), str(wheel)], check=True, capture_output=True,
