@@ -6,12 +6,11 @@ import torch
 from tensordict import TensorDict
 
 from adhoc_torchrl.agents.registry import AGENTS
-from adhoc_torchrl.experiment.config import ConfigError, validate
 from adhoc_torchrl.agents.dqn import DQNAgent
+from adhoc_torchrl.experiment.config import ConfigError, compose_config, validate
 from adhoc_torchrl.experiment.evaluation import evaluation_start_states
 from adhoc_torchrl.experiment.protocol import CHECKPOINT, Experiment, run
-from conftest import compose_config
-from test_train_cli import train
+from adhoc_torchrl.testing.command_line import train
 
 QUIET = ("logger.tensorboard=false",)
 # Small and quick: 5x5, epsilon annealed within the first dozen episodes.
@@ -32,6 +31,7 @@ def test_policy_writes_a_greedy_action_at_any_batch_size():
         assert explored.shape == (batch,) and ((explored >= 0) & (explored < 4)).all()
 
 
+@pytest.mark.slow
 def test_learns_to_beat_random_on_the_same_start_states(tmp_path):
     after = ("train.evaluate_after=[30]", "eval.episodes=50")
     dqn = run(compose_config(*QUICK, *after), tmp_path / "dqn", progress=False)
@@ -44,7 +44,7 @@ def test_learns_to_beat_random_on_the_same_start_states(tmp_path):
     assert dqn["trained_episodes"] == 30
 
 
-@pytest.mark.parametrize("target", ["target_update=5", "target_update=soft"])
+@pytest.mark.parametrize("target", [pytest.param("target_update=5", marks=pytest.mark.slow), "target_update=soft"])
 def test_resume_is_exact(tmp_path, monkeypatch, target):
     # A tiny buffer that wraps round, frequent target updates, epsilon still annealing.
     cfg = compose_config(

@@ -7,14 +7,14 @@ import math
 import pytest
 import torch
 
-from adhoc_torchrl.experiment.config import compose_config
+from adhoc_torchrl.cli import preflight
+from adhoc_torchrl.experiment.config import ConfigError, compose_config
 from adhoc_torchrl.experiment.protocol import Experiment
 from adhoc_torchrl.learning.buffer import rollout_transitions
 from adhoc_torchrl.learning.config import LearnerConfig, LibraryConfig
 from adhoc_torchrl.learning.library import TeammateLibrary, floored, updated_belief
 from adhoc_torchrl.learning.models import TeammateModel
-from play import random_play
-from test_train_cli import train
+from adhoc_torchrl.testing.play import random_play
 
 SIZE = 5
 
@@ -56,6 +56,7 @@ def library(seed: int = 0) -> TeammateLibrary:
                            torch.Generator().manual_seed(seed + 1))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_a_new_team_spawns_one_model_and_a_team_met_before_is_recognised(seed):
     lib = library(seed)
@@ -73,6 +74,7 @@ def test_a_new_team_spawns_one_model_and_a_team_met_before_is_recognised(seed):
     assert all(m["library/belief_0"] > 0.9 for m in back[1:]) and back[0]["library/owner"] == 0
 
 
+@pytest.mark.slow
 def test_one_odd_episode_spawns_nothing_and_teaches_no_model():
     lib = library()
     for e in episodes("greedy", 25, 0):
@@ -86,6 +88,7 @@ def test_one_odd_episode_spawns_nothing_and_teaches_no_model():
     assert any(not torch.equal(a, b) for a, b in zip(weights, lib.entries[0].model.parameters()))
 
 
+@pytest.mark.slow
 def test_a_saved_library_continues_exactly(tmp_path):
     greedy, aware = episodes("greedy", 25, 0), episodes("aware", 4, 100)
     straight = library()
@@ -102,6 +105,7 @@ def test_a_saved_library_continues_exactly(tmp_path):
         assert all(torch.equal(p, q) for p, q in zip(a.model.parameters(), b.model.parameters()))
 
 
+@pytest.mark.slow
 def test_until_it_refuses_an_episode_the_library_agent_is_mcts(tmp_path):
     small = ("world='5'", "eval.episodes=6", "world.max_steps=30", "planner.playouts=32", "train.evaluate_after=[4]",
              "logger.tensorboard=false")
@@ -117,8 +121,8 @@ def test_until_it_refuses_an_episode_the_library_agent_is_mcts(tmp_path):
     assert not math.isclose(lib_results["evaluations"][0]["mean"], 30.0)  # it captured: the run was not vacuous
 
 
-def test_a_bad_library_setting_is_one_line(tmp_path):
-    result = train("agent=mcts_library", "agent.patience=0", cwd=tmp_path)
-    assert result.returncode != 0
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and "agent.patience=0 is invalid: must be an integer >= 1" in lines[0], result.stderr
+def test_a_bad_library_setting_is_one_line(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ConfigError, match="agent.patience=0 is invalid: must be an integer >= 1") as error:
+        preflight(["agent=mcts_library", "agent.patience=0"])
+    assert "\n" not in str(error.value) and not any(tmp_path.iterdir())

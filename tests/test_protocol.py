@@ -5,7 +5,7 @@ import torch
 
 from adhoc_torchrl.experiment.checkpoint import CheckpointError
 from adhoc_torchrl.experiment.protocol import CHECKPOINT, Experiment, run
-from conftest import compose_config
+from adhoc_torchrl.experiment.config import compose_config
 
 
 def test_non_learning_agent_is_evaluated_once_for_every_checkpoint(tmp_path):
@@ -62,6 +62,7 @@ def test_end_to_end_run_directory(agent, tmp_path):
         assert {"library/models", "library/belief_0", "library/current", "library/spawned", "library/explained"} <= tags
 
 
+@pytest.mark.slow
 def test_interrupted_run_resumes_to_the_same_numbers(tmp_path, monkeypatch):
     overrides = ("agent=mcts", *FAST, "train.evaluate_after=[2,4]")
     straight = run(compose_config(*overrides), tmp_path / "straight", progress=False)

@@ -11,10 +11,9 @@ import pytest
 import torch
 
 from adhoc_torchrl import cli
-from adhoc_torchrl.experiment.config import available_cores
+from adhoc_torchrl.experiment.config import available_cores, compose_config
 from adhoc_torchrl.experiment.protocol import Experiment, run
-from conftest import compose_config
-from test_train_cli import refused_in_one_line, train
+from adhoc_torchrl.testing.command_line import refused_in_one_line, train
 
 ROOT = Path(__file__).resolve().parents[1]
 

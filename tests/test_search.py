@@ -2,8 +2,8 @@ import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from mdps import BACK, FORWARD, SAFE, gamble, race
-from sequential_uct import Node, sequential_uct
+from adhoc_torchrl.testing.tabular_mdps import BACK, FORWARD, SAFE, gamble, race
+from adhoc_torchrl.testing.sequential_uct import Node, sequential_uct
 
 from adhoc_torchrl.planning.action_selection import uct_select
 from adhoc_torchrl.planning.search import uct_search
@@ -86,6 +86,7 @@ def test_batched_agrees_with_sequential_oracle_within_sampling_error():
     assert ((batched.mean(0) - oracle.mean(0)).abs() <= 4 * se + 1e-9).all()
 
 
+@pytest.mark.slow
 def test_values_with_a_random_transition_converge_to_the_truth():
     mdp = gamble()
     truth = mdp.q_values()

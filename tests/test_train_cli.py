@@ -1,34 +1,16 @@
 """The training command: its refusals called in-process (``cli.train``), and runs through the
 real entry point (``python train.py``), one process per call."""
-import io
 import json
 import os
 import subprocess
 import sys
-from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 
 import pytest
 
-from adhoc_torchrl import cli
+from adhoc_torchrl.testing.command_line import refused_in_one_line, train
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def train(*args, cwd, run="run") -> subprocess.CompletedProcess:
-    """The command line called in-process in ``cwd`` (``run``: its run directory, None for
-    Hydra's default): its exit status and what it printed."""
-    argv = [*args, *([f"hydra.run.dir={cwd}/{run}", f"hydra.sweep.dir={cwd}/sweep"] if run else [])]
-    out, err, before = io.StringIO(), io.StringIO(), os.getcwd()
-    os.chdir(cwd)
-    try:
-        with redirect_stdout(out), redirect_stderr(err):
-            code = cli.train(argv)
-    except SystemExit as exit:  # Hydra's own answers (--help)
-        code = exit.code
-    finally:
-        os.chdir(before)
-    return subprocess.CompletedProcess(argv, code, out.getvalue(), err.getvalue())
 
 
 def train_process(*args, cwd, run="run") -> subprocess.CompletedProcess:
@@ -38,14 +20,6 @@ def train_process(*args, cwd, run="run") -> subprocess.CompletedProcess:
         [sys.executable, str(ROOT / "train.py"), *args, f"hydra.run.dir={cwd}/{run}", f"hydra.sweep.dir={cwd}/sweep"],
         cwd=cwd, env=env, capture_output=True, text=True, timeout=300,
     )
-
-
-def refused_in_one_line(result: subprocess.CompletedProcess, message: str, cwd: Path) -> None:
-    lines = result.stderr.strip().splitlines()
-    assert result.returncode == 1 and len(lines) == 1 and lines[0].startswith("error: "), result.stderr
-    assert message in lines[0], lines[0]
-    assert "Traceback" not in result.stderr and not result.stdout
-    assert not list(cwd.iterdir()), list(cwd.iterdir())  # nothing written
 
 
 @pytest.mark.parametrize(
