@@ -8,7 +8,7 @@ from importlib import import_module
 
 _EXPORTS = {
     "AdHocEnv": "adhoc_torchrl.envs.adhoc_env",
-    "CategoricalWorldModel": "adhoc_torchrl.learning.models",
+    "CategoricalWorldModel": "adhoc_torchrl.learning.world_models",
     "LearnerConfig": "adhoc_torchrl.learning.config",
     "MCTSPolicy": "adhoc_torchrl.planning.policy",
     "OnlineLearner": "adhoc_torchrl.learning.learner",
@@ -16,8 +16,8 @@ _EXPORTS = {
     "PursuitEnv": "adhoc_torchrl.envs.pursuit_env",
     "SearchConfig": "adhoc_torchrl.planning.types",
     "TEAMS": "adhoc_torchrl.envs.registry",
-    "TeammateModel": "adhoc_torchrl.learning.models",
-    "WorldModel": "adhoc_torchrl.learning.models",
+    "TeammateModel": "adhoc_torchrl.learning.teammate_model",
+    "WorldModel": "adhoc_torchrl.learning.world_models",
     "make_team": "adhoc_torchrl.envs.registry",
     "uct_search": "adhoc_torchrl.planning.search",
 }

@@ -4,7 +4,8 @@ import torch
 from adhoc_torchrl.learning.buffer import TRANSITION_KEYS, make_transition_buffer, rollout_transitions
 from play import random_play
 from adhoc_torchrl.learning.losses import CategoricalWorldModelLoss, MSEWorldModelLoss, TeammateLoss
-from adhoc_torchrl.learning.models import CategoricalWorldModel, TeammateModel, WorldModel
+from adhoc_torchrl.learning.teammate_model import TeammateModel
+from adhoc_torchrl.learning.world_models import CategoricalWorldModel, WorldModel
 
 
 @pytest.fixture(scope="module")

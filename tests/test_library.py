@@ -12,7 +12,7 @@ from adhoc_torchrl.experiment.protocol import Experiment
 from adhoc_torchrl.learning.buffer import rollout_transitions
 from adhoc_torchrl.learning.config import LearnerConfig, LibraryConfig
 from adhoc_torchrl.learning.library import TeammateLibrary, floored, updated_belief
-from adhoc_torchrl.learning.models import TeammateModel
+from adhoc_torchrl.learning.teammate_model import TeammateModel
 from play import random_play
 from test_train_cli import train
 

@@ -8,14 +8,9 @@ import reference as ref
 from adhoc_torchrl.learning.buffer import rollout_transitions
 from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
 from play import random_play
-from adhoc_torchrl.learning.models import (
-    TeammateModel,
-    WorldModel,
-    any_clash,
-    clashes,
-    make_world_model,
-    resolve_conflicts,
-)
+from adhoc_torchrl.learning.conflicts import any_clash, clashes, resolve_conflicts
+from adhoc_torchrl.learning.teammate_model import TeammateModel
+from adhoc_torchrl.learning.world_models import WorldModel, make_world_model
 from adhoc_torchrl.envs.torus import deltas, manhattan, torus_tables
 from adhoc_torchrl.envs.rules import sample_start_positions
 

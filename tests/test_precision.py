@@ -6,7 +6,9 @@ import torch
 
 from adhoc_torchrl.envs.rules import sample_start_positions
 from adhoc_torchrl.learning import precision
-from adhoc_torchrl.learning.models import TeammateModel, WorldModel, mlp
+from adhoc_torchrl.learning.networks import mlp
+from adhoc_torchrl.learning.teammate_model import TeammateModel
+from adhoc_torchrl.learning.world_models import WorldModel
 from adhoc_torchrl.learning.precision import LowPrecisionMLP, PlannerCopy, padded_rows, planner_models
 
 

@@ -5,8 +5,8 @@ from dataclasses import dataclass
 
 from adhoc_torchrl.settings import Settings, choice, integer, number
 
-WORLD_MODEL_KINDS = ("mse", "categorical")  # learning/models.py's WORLD_MODELS, by name
-TEAMMATE_MODEL_KINDS = ("shared", "per_slot")  # TeammateModel's slots (learning/models.py reads them here)
+WORLD_MODEL_KINDS = ("mse", "categorical")  # learning/world_models.py's WORLD_MODELS, by name
+TEAMMATE_MODEL_KINDS = ("shared", "per_slot")  # TeammateModel's slots (learning/teammate_model.py reads them here)
 
 
 @dataclass(frozen=True)

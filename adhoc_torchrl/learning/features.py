@@ -120,3 +120,14 @@ def displacement_class(positions: torch.Tensor, next_positions: torch.Tensor, si
         bad = step[~hits.any(-1)][0].tolist()
         raise ValueError(f"displacement {bad} is not a pursuit move: allowed are {table.tolist()}")
     return hits.to(torch.uint8).argmax(-1)
+
+
+def check_state(positions: torch.Tensor, joint_action: torch.Tensor | None = None) -> None:
+    """Refuse a batch that is not ``positions[B, 5, 2]`` (and ``joint_action[B, 4]``, when given)."""
+    if positions.dim() != 3 or positions.shape[-2:] != (NUM_ENTITIES, 2):
+        raise ValueError(f"positions of shape {tuple(positions.shape)} are invalid: expected [B, {NUM_ENTITIES}, 2]")
+    if joint_action is not None and joint_action.shape != (*positions.shape[:-2], NUM_PREDATORS):
+        raise ValueError(
+            f"joint_action of shape {tuple(joint_action.shape)} is invalid: expected "
+            f"{[*positions.shape[:-2], NUM_PREDATORS]} (one action per predator)"
+        )

@@ -17,7 +17,8 @@ from adhoc_torchrl.learning.buffer import buffer_contents, make_transition_buffe
 from adhoc_torchrl.learning.losses import TeammateLoss, make_world_model_loss
 from adhoc_torchrl.learning.metrics import teammate_metrics, world_metrics
 from adhoc_torchrl.learning.config import LearnerConfig
-from adhoc_torchrl.learning.models import CategoricalWorldModel, TeammateModel, WorldModel, make_world_model
+from adhoc_torchrl.learning.teammate_model import TeammateModel
+from adhoc_torchrl.learning.world_models import CategoricalWorldModel, WorldModel, make_world_model
 from adhoc_torchrl.envs.rules import check_size
 from adhoc_torchrl.seeding import stream, stream_seed
 

@@ -40,7 +40,7 @@ from adhoc_torchrl.learning.buffer import buffer_contents, make_transition_buffe
 from adhoc_torchrl.learning.config import LearnerConfig, LibraryConfig
 from adhoc_torchrl.learning.learner import epoch_batches, fit
 from adhoc_torchrl.learning.losses import TeammateLoss
-from adhoc_torchrl.learning.models import TeammateModel
+from adhoc_torchrl.learning.teammate_model import TeammateModel
 from adhoc_torchrl.learning.precision import planner_models
 
 

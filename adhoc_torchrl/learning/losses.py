@@ -16,7 +16,8 @@ from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
 from adhoc_torchrl.learning.features import displacement, displacement_class
-from adhoc_torchrl.learning.models import CategoricalWorldModel, TeammateModel, WorldModel
+from adhoc_torchrl.learning.teammate_model import TeammateModel
+from adhoc_torchrl.learning.world_models import CategoricalWorldModel, WorldModel
 
 
 class TeammateLoss(LossModule):

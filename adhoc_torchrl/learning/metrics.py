@@ -7,7 +7,8 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDictBase
 
-from adhoc_torchrl.learning.models import CategoricalWorldModel, TeammateModel, WorldModel
+from adhoc_torchrl.learning.teammate_model import TeammateModel
+from adhoc_torchrl.learning.world_models import CategoricalWorldModel, WorldModel
 
 
 @torch.no_grad()

@@ -41,7 +41,7 @@ def padded_rows(rows: int) -> int:
 
 
 class LowPrecisionMLP(nn.Module):
-    """``models.mlp``'s network (linear layers with ReLU between them) computing in
+    """``networks.mlp``'s network (linear layers with ReLU between them) computing in
     ``dtype``: float32 in, float32 out. Its parameters are those of ``net``'s linear
     layers, in the same order."""
 
@@ -78,7 +78,7 @@ class PlannerCopy:
     def __init__(self, model: nn.Module, dtype: torch.dtype):
         self.source = model
         self.copy = copy.deepcopy(model).requires_grad_(False)
-        # every network (``models.mlp``: the model's, its capture head's, each slot's) computes in dtype
+        # every network (``networks.mlp``: the model's, its capture head's, each slot's) computes in dtype
         for module in list(self.copy.modules()):
             for name, child in list(module.named_children()):
                 if isinstance(child, nn.Sequential) and all(isinstance(m, (nn.Linear, nn.ReLU)) for m in child):

@@ -1,0 +1,34 @@
+"""The networks the learned models are built from: the thesis's two-hidden-layer MLP,
+and one such MLP per teammate slot."""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from adhoc_torchrl.envs.rules import NUM_PREDATORS
+
+
+def mlp(inputs: int, outputs: int, hidden: int) -> nn.Sequential:
+    """Two hidden ReLU layers, linear output (the thesis's Figures 5.2 and 5.3)."""
+    if isinstance(hidden, bool) or not isinstance(hidden, int) or hidden < 1:
+        raise ValueError(f"hidden={hidden!r} is invalid: must be a positive integer")
+    return nn.Sequential(
+        nn.Linear(inputs, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, outputs)
+    )
+
+
+
+class PerSlotMLP(nn.Module):
+    """One ``mlp`` per teammate slot: [..., 3, F] -> [..., 3, out], slot k through network k.
+    ``own`` reads predator 0's view ([..., F]) with slot 1's network (the first teammate's,
+    as a mixed team's predator 0 plays its first member's rule)."""
+
+    def __init__(self, inputs: int, outputs: int, hidden: int, slots: int = NUM_PREDATORS - 1):
+        super().__init__()
+        self.nets = nn.ModuleList(mlp(inputs, outputs, hidden) for _ in range(slots))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.stack([net(x[..., k, :]) for k, net in enumerate(self.nets)], dim=-2)
+
+    def own(self, x: torch.Tensor) -> torch.Tensor:
+        return self.nets[0](x)
