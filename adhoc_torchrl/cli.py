@@ -18,7 +18,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from adhoc_torchrl.envs.options import TEAM_OPTIONS
-from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, CheckpointError, resumable
+from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, CheckpointError, run_is_complete
 from adhoc_torchrl.experiment.signals import Terminated, hold_interrupt, interrupt_if_pressed, release_interrupt
 from adhoc_torchrl.experiment.config import (
     CONFIG_PACKAGE, ConfigError, check_command_line, check_group_overrides, group_options, quote_group_values,
@@ -66,7 +66,7 @@ def main(cfg: DictConfig) -> None:
         from adhoc_torchrl.experiment.protocol import run
 
         release_interrupt()  # held (a single run) while Hydra starts and torch loads
-        if resumable(cfg, run_dir):
+        if run_is_complete(cfg, run_dir):
             log.info(f"the run in {run_dir} is complete: nothing to do")
             return
         log.info(f"run directory: {run_dir}; torch threads: {torch_threads(cfg.threads)} (threads={cfg.threads})")
@@ -119,7 +119,7 @@ def preflight(argv: list[str]) -> str | None:
     check_group_overrides(argv)
     jobs = check_command_line(argv, AGENTS, TEAMS)
     run_dir = run_dir_given(argv)
-    if run_dir is not None and len(jobs) == 1 and resumable(jobs[0], run_dir):
+    if run_dir is not None and len(jobs) == 1 and run_is_complete(jobs[0], run_dir):
         return f"the run in {run_dir} is complete: nothing to do"
     if jobs:
         make_output_dirs(argv)

@@ -1,11 +1,11 @@
 """One seeding block: every random stream of a run, derived from its ``seed`` by purpose.
 
-Each stream gets its own torch generator (or, for the global RNG, its own
-seed), so adding a draw to one never shifts another, and two streams never
+Each stream gets its own torch generator (or, for code that draws from the global
+RNG, its own seed), so adding a draw to one never shifts another, and two streams never
 start equal. Purposes split the run seed as ``seed * SPLIT + k``: for any one
-run seed they all differ. Two keep the derivations they had before this module
-(the training env is the run seed itself; each evaluation is the run seed and
-the checkpoint), so the published baseline numbers stand.
+run seed they all differ. Two are derived otherwise, as the published baseline
+numbers were run: the training env's is the run seed itself, each evaluation's
+the run seed and the checkpoint.
 """
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ STREAMS: dict[str, int | None] = {
     "dqn_buffer": 29,  # DQN's replay sampling
     "learner_weights": 31,  # the learned models' initial weights
     "learner_batches": 37,  # the learned models' batch order
-    "torch_global": 41,  # torch's global RNG: DQN's weights and its epsilon-greedy module
+    "dqn": 41,  # DQN's initial weights and epsilon-greedy draws (TorchRL's modules draw from the global RNG)
     "library": 43,  # the library agent's spawned teammate models: their batch order
 }
 

@@ -116,3 +116,23 @@ def test_a_switched_run_resumes_with_the_team_of_its_episode(tmp_path, monkeypat
     monkeypatch.setattr(Experiment, "train_episode", original)
     resumed = run(compose_config(*overrides), tmp_path / "cut", progress=False)
     assert [e["steps"] for e in resumed["evaluations"]] == [e["steps"] for e in straight["evaluations"]]
+
+
+@pytest.mark.parametrize("agent", ["random", "handcoded", "plastic", "plastic_nn", "mcts", "mcts_library", "dqn"])
+def test_every_agent_is_an_agent_and_building_a_run_leaves_torch_as_it_was(agent, tmp_path):
+    from adhoc_torchrl.agents.base import Agent
+
+    torch.manual_seed(123)
+    rng, threads, dtype = torch.get_rng_state(), torch.get_num_threads(), torch.get_default_dtype()
+    experiment = Experiment(compose_config(f"agent={agent}", "world='5'", "eval.episodes=2", "threads=1",
+                                           "world.max_steps=5", "planner.playouts=4", "planner.precision=fp32"), tmp_path)
+    assert isinstance(experiment.agent, Agent)
+    experiment.train_episode()
+    assert torch.equal(torch.get_rng_state(), rng)
+    assert (torch.get_num_threads(), torch.get_default_dtype()) == (threads, dtype)
+    state = experiment.agent.random_state()
+    experiment.evaluate(1)
+    experiment.agent.set_random_state(state)  # what an evaluation snapshot restores
+    assert all(torch.equal(a, b) for a, b in zip(*(torch.utils._pytree.tree_leaves(s) for s in
+                                                    (experiment.agent.random_state(), state))))
+

@@ -1,11 +1,8 @@
-"""What the protocol drives in predator 0's slot: ``AdHocAgent`` and the simple policies.
-
-An ``AdHocAgent`` has a ``policy`` (greedy: used for evaluation), an ``explore``
-policy (used in training episodes) and ``learn``, called after each training
-episode.
-"""
+"""What the protocol drives in predator 0's slot: the ``Agent`` interface, ``AdHocAgent``
+(an agent that acts through a policy on one generator) and the simple policies."""
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import Any
 
 import torch
@@ -73,8 +70,39 @@ class EpsilonGreedy(TensorDictModuleBase):
         return tensordict.set("action", action)
 
 
-class AdHocAgent:
-    """An agent that learns nothing: ``policy`` is all it is."""
+class Agent(ABC):
+    """Everything the protocol asks of the agent in predator 0's slot.
+
+    ``policy`` acts in evaluations, ``explore`` in training episodes; ``learn`` is
+    handed each finished training episode. ``state_dict`` holds everything that
+    moves (a resumed run goes on exactly); ``random_state`` only the random streams
+    its acting draws from, which a snapshot taken part-way through an evaluation keeps.
+    """
+
+    learns: bool  # whether it learns: a run of an agent that does not trains nothing
+    policy: TensorDictModuleBase
+    explore: TensorDictModuleBase
+
+    @abstractmethod
+    def learn(self, rollout: TensorDictBase) -> dict[str, float]:
+        """Update from one finished training episode; returns metrics to log."""
+
+    @abstractmethod
+    def state_dict(self) -> dict[str, Any]: ...
+
+    @abstractmethod
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+    @abstractmethod
+    def random_state(self) -> dict[str, Any]: ...
+
+    @abstractmethod
+    def set_random_state(self, state: dict[str, Any]) -> None: ...
+
+
+class AdHocAgent(Agent):
+    """An agent whose acting draws from one ``generator``; as it is, it learns nothing:
+    ``policy`` is all it is."""
 
     learns = False
 
@@ -84,11 +112,16 @@ class AdHocAgent:
         self.explore = EpsilonGreedy(policy, epsilon, generator)
 
     def learn(self, rollout: TensorDictBase) -> dict[str, float]:
-        """Update from one finished training episode; returns metrics to log."""
         return {}
 
     def state_dict(self) -> dict[str, Any]:
-        return {"generator": self.generator.get_state()}
+        return self.random_state()
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.set_random_state(state)
+
+    def random_state(self) -> dict[str, Any]:
+        return {"generator": self.generator.get_state()}
+
+    def set_random_state(self, state: dict[str, Any]) -> None:
         self.generator.set_state(state["generator"])

@@ -1,10 +1,9 @@
-"""``AGENTS``: each ``agent=`` name and its builder ``(cfg, env) -> AdHocAgent``."""
+"""``AGENTS``: each ``agent=`` name and its builder ``(cfg, env) -> Agent``."""
 from __future__ import annotations
 
 from typing import Any, Callable
 
-
-from adhoc_torchrl.agents.base import AdHocAgent, HandCodedPolicy, RandomPolicy
+from adhoc_torchrl.agents.base import AdHocAgent, Agent, HandCodedPolicy, RandomPolicy
 from adhoc_torchrl.agents.dqn import build_dqn
 from adhoc_torchrl.agents.planning import build_mcts, build_mcts_library, build_plastic, build_plastic_nn
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
@@ -21,7 +20,7 @@ def build_handcoded(cfg, env: AdHocEnv) -> AdHocAgent:
     return AdHocAgent(HandCodedPolicy(env.current_team, env.size, generator), generator)
 
 
-AgentBuilder = Callable[[Any, AdHocEnv], AdHocAgent]
+AgentBuilder = Callable[[Any, AdHocEnv], Agent]
 
 AGENTS: dict[str, AgentBuilder] = {
     "random": build_random,
@@ -34,7 +33,7 @@ AGENTS: dict[str, AgentBuilder] = {
 }
 
 
-def make_agent(cfg, env: AdHocEnv) -> AdHocAgent:
+def make_agent(cfg, env: AdHocEnv) -> Agent:
     name = cfg.agent.name
     if name not in AGENTS:
         raise ValueError(f"agent={name!r} is unknown: choose one of {', '.join(AGENTS)}")

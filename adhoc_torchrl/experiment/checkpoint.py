@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any, BinaryIO, Callable
+from typing import Any, BinaryIO, Callable, Iterable
 
 from adhoc_torchrl.experiment.signals import reraise_interrupt
 
@@ -62,17 +62,13 @@ def flat_config(config: dict) -> dict[str, float | int | str | bool]:
 FREE_ON_RESUME = ("threads", "logger.")  # settings that change no number the run has produced
 
 
-def _schedule(config: dict) -> list[int]:
-    return sorted(set(config["train"]["evaluate_after"]))
-
-
 def config_changes(saved: dict, config: dict) -> list[str]:
     """The keys that keep a run of ``saved`` from going on as a run of ``config``: every
     difference but the free ones and an ``evaluate_after`` that only adds checkpoints
     after the saved ones (the run then goes on to them)."""
     before, after = flat_config(saved), flat_config(config)
     differ = sorted(k for k in before.keys() | after.keys() if before.get(k) != after.get(k) and not k.startswith(FREE_ON_RESUME))
-    old, new = _schedule(saved), _schedule(config)
+    old, new = schedule(saved["train"]["evaluate_after"]), schedule(config["train"]["evaluate_after"])
     if "train.evaluate_after" in differ and new[: len(old)] == old:
         differ.remove("train.evaluate_after")
     return differ
@@ -99,17 +95,18 @@ def load_run_checkpoint(path: Path, config: dict) -> dict[str, Any]:
     return state
 
 
-def schedule(cfg) -> list[int]:
-    """The training episodes after which the run is evaluated, in order."""
-    return sorted(set(int(c) for c in cfg.train.evaluate_after))
+def schedule(evaluate_after: Iterable[int]) -> list[int]:
+    """The training episodes after which a run is evaluated, in order, from its
+    ``train.evaluate_after``."""
+    return sorted(set(int(c) for c in evaluate_after))
 
 
 def evaluated(evaluations: list[dict]) -> list[int]:
     return [e["after_episodes"] for e in evaluations]
 
 
-def resumable(cfg, run_dir: Path) -> bool:
-    """Whether ``run_dir`` holds a complete run of ``cfg`` (True), nothing or a run of
+def run_is_complete(cfg, run_dir: Path) -> bool:
+    """Whether ``run_dir`` holds a complete run of ``cfg`` (True), or nothing or a run of
     ``cfg`` to resume (False); a checkpoint of another config raises ``CheckpointError``.
     Cheap: it builds nothing, so a refused resume can be told before anything is written."""
     checkpoint = run_dir / CHECKPOINT
@@ -118,4 +115,4 @@ def resumable(cfg, run_dir: Path) -> bool:
     from omegaconf import OmegaConf
 
     state = load_run_checkpoint(checkpoint, OmegaConf.to_container(cfg, resolve=True))
-    return evaluated(state["evaluations"]) == schedule(cfg)
+    return evaluated(state["evaluations"]) == schedule(cfg.train.evaluate_after)

@@ -20,7 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl.record.loggers.tensorboard import TensorboardLogger
 from tqdm import tqdm
 
-from adhoc_torchrl.agents.base import AdHocAgent
+from adhoc_torchrl.agents.base import Agent
 from adhoc_torchrl.agents.registry import make_agent
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.experiment.checkpoint import (
@@ -30,6 +30,7 @@ from adhoc_torchrl.experiment.config import team_at, torch_threads
 from adhoc_torchrl.experiment.evaluation import Unfinished, evaluation_start_states, play_episodes, summarize
 from adhoc_torchrl.experiment.signals import reraise_interrupt, sigterm_as_interrupt
 from adhoc_torchrl.seeding import evaluation_seed, stream_seed
+
 
 def make_env(cfg: DictConfig, batch_size: int) -> AdHocEnv:
     """The world with the team of the first training episode."""
@@ -55,6 +56,7 @@ class Experiment:
 
     An evaluation in progress is saved every ``snapshot_seconds`` (the worlds, the
     ended episodes, the random streams), so an interrupted one resumes where it stood.
+    It changes no global torch state: the thread count is the entry point's (``run``).
     """
 
     def __init__(self, cfg: DictConfig, run_dir: Path, progress: bool | None = None,
@@ -64,13 +66,11 @@ class Experiment:
         self.run_dir = run_dir
         self.config = OmegaConf.to_container(cfg, resolve=True)
         self.progress = sys.stderr.isatty() if progress is None else progress
-        torch.set_num_threads(torch_threads(cfg.threads))
-        torch.manual_seed(stream_seed(cfg.seed, "torch_global"))
         self.env = make_env(cfg, 1)
-        self.agent: AdHocAgent = make_agent(cfg, self.env)
+        self.agent: Agent = make_agent(cfg, self.env)
         self.eval_env = make_env(cfg, cfg.eval.episodes)
         self.starts = evaluation_start_states(cfg.eval.episodes, cfg.world.size, cfg.eval.seed)
-        self.schedule = schedule(cfg)
+        self.schedule = schedule(cfg.train.evaluate_after)
         self.episodes = self.schedule[-1] if self.agent.learns else 0
         self.episode = 0
         self.evaluations: list[dict] = []
@@ -85,14 +85,12 @@ class Experiment:
             "evaluations": self.evaluations,
             "agent": self.agent.state_dict(),
             "env_rng": self.env.rng.get_state(),
-            "torch_rng": torch.get_rng_state(),
         }
 
     def resume(self, path: Path) -> None:
         state = load_run_checkpoint(path, self.config)
         self.agent.load_state_dict(state["agent"])
         self.env.rng.set_state(state["env_rng"])
-        torch.set_rng_state(state["torch_rng"])
         self.episode = int(state["episode"])
         self.evaluations = list(state["evaluations"])
 
@@ -113,7 +111,7 @@ class Experiment:
         if saved is not None and saved.get("after_episodes") == after_episodes:
             resume, earlier = Unfinished(**saved["unfinished"]), saved["seconds"]
             self.eval_env.rng.set_state(saved["env_rng"])
-            self.agent.generator.set_state(saved["agent_rng"])
+            self.agent.set_random_state(saved["agent_rng"])
         else:
             resume, earlier = None, 0.0
             self.eval_env.set_seed(evaluation_seed(self.cfg.seed, after_episodes))
@@ -136,7 +134,7 @@ class Experiment:
                 save_atomic(path, {
                     "after_episodes": after_episodes, "unfinished": unfinished.state_dict(),
                     "seconds": earlier + time.perf_counter() - began,
-                    "env_rng": self.eval_env.rng.get_state(), "agent_rng": self.agent.generator.get_state(),
+                    "env_rng": self.eval_env.rng.get_state(), "agent_rng": self.agent.random_state(),
                 })
                 last_saved = time.perf_counter()
 
@@ -211,39 +209,15 @@ class Experiment:
             # a resumed run hides whatever the interrupted one logged after its checkpoint
             self.logger = ResumableTensorboardLogger(self.run_dir, purge_step=self.episode + 1 if resumed else 0)
         with sigterm_as_interrupt():
-            if not self.agent.learns and not self.cfg.train.team_schedule:
-                # Nothing to learn: one evaluation stands for every checkpoint (a longer schedule reuses it).
-                score = self.evaluations[0] if self.evaluations else self.evaluate(0)
-                self.evaluations = [{**score, "after_episodes": c} for c in self.schedule]
-                self._checkpoint()
-                if announce is not None:
-                    announce(score, False)
-            elif not self.agent.learns:  # nothing to learn, but each checkpoint has the team of its moment
-                for after in self.schedule:
-                    if after not in evaluated(self.evaluations):
-                        self.evaluations.append(self.evaluate(after))
-                        self._checkpoint()
-                        if announce is not None:
-                            announce(self.evaluations[-1], False)
             bar = tqdm(total=self.episodes, initial=self.episode, disable=not self.progress, desc="training", unit="ep")
-            while True:
-                if self.episode in self.schedule and self.episode not in evaluated(self.evaluations):
-                    # the checkpoint before an evaluation holds the trained agent, so an
-                    # interrupted evaluation resumes from it and its own snapshot
-                    self.evaluations.append(self.evaluate(self.episode))
-                    write_json_atomic(self.run_dir / "results.json", self.results())
-                    self._checkpoint()
-                    if announce is not None:
-                        announce(self.evaluations[-1], True)
-                if self.episode >= self.episodes:
-                    break
-                metrics = self.train_episode()
-                self.episode += 1
-                if self.logger is not None:
-                    self.logger.log_metrics(metrics, self.episode)
-                self._checkpoint()
-                bar.update(1)
-                bar.set_postfix(steps=int(metrics["train/steps"]))
+            for after in self.schedule:
+                if after in evaluated(self.evaluations):
+                    continue
+                while self.episode < min(after, self.episodes):  # an agent that learns nothing trains nothing
+                    self._train(bar)
+                # the checkpoint before an evaluation holds the trained agent, so an
+                # interrupted evaluation resumes from it and its own snapshot
+                self._score_checkpoint(after, announce)
             bar.close()
         results = self.results()
         write_json_atomic(self.run_dir / "results.json", results)
@@ -252,6 +226,31 @@ class Experiment:
             self.logger.experiment.add_hparams(flat_config(self.config), final, run_name=".")
             self.logger.experiment.flush()
         return results
+
+    def _train(self, bar: tqdm) -> None:
+        """One training episode, logged and checkpointed."""
+        metrics = self.train_episode()
+        self.episode += 1
+        if self.logger is not None:
+            self.logger.log_metrics(metrics, self.episode)
+        self._checkpoint()
+        bar.update(1)
+        bar.set_postfix(steps=int(metrics["train/steps"]))
+
+    def _score_checkpoint(self, after: int, announce: Callable[[dict, bool], None] | None) -> None:
+        """The evaluation of checkpoint ``after``, recorded, checkpointed and announced.
+
+        An agent that learns nothing, with no team schedule, plays the same at every
+        checkpoint: one evaluation (after 0 episodes) stands for them all."""
+        stands_for_all = not self.agent.learns and not self.cfg.train.team_schedule
+        if stands_for_all and self.evaluations:
+            self.evaluations.append({**self.evaluations[0], "after_episodes": after})
+        else:
+            self.evaluations.append({**self.evaluate(0 if stands_for_all else after), "after_episodes": after})
+            if announce is not None:
+                announce(self.evaluations[-1], self.agent.learns)
+        write_json_atomic(self.run_dir / "results.json", self.results())
+        self._checkpoint()
 
 
 class ResumableTensorboardLogger(TensorboardLogger):
@@ -271,4 +270,6 @@ class ResumableTensorboardLogger(TensorboardLogger):
 
 def run(cfg: DictConfig, run_dir: Path, progress: bool | None = None, announce: Callable[[dict, bool], None] | None = None,
         snapshot_seconds: float = SNAPSHOT_SECONDS) -> dict:
+    """The run of ``cfg`` in ``run_dir`` (``Experiment.run``), on ``cfg.threads`` torch threads."""
+    torch.set_num_threads(torch_threads(cfg.threads))
     return Experiment(cfg, run_dir, progress, snapshot_seconds).run(announce)
