@@ -155,34 +155,12 @@ class TeammateLibrary:
         return entry
 
     def observe(self, episode: TensorDictBase) -> dict[str, float]:
-        """Update the belief from one training episode's transitions, give the episode
-        to the model that explains it best among those that accept it, and let that
-        model learn from it. An episode no model accepts is held; after ``patience``
-        such episodes in a row a model is spawned for them and learns from them all,
-        while one that is followed by an accepted episode is dropped (the world model
-        learns from every episode all the same). -> ``library/*`` metrics, and the
-        owner's ``loss/teammate`` when an episode was learned from."""
-        rule = self.rule
-        joint_ll = torch.stack([joint_log_likelihood(e.model, episode) for e in self.entries]).cpu()  # [k, T]
-        explained = joint_ll.mean(-1) / episode.get(("next", "teammate_action")).shape[-1]  # [k] per teammate action
-        self.belief = updated_belief(self.belief, joint_ll, rule)
-        accepts = [
-            e.episodes < rule.min_episodes or float(ll) >= e.fit - rule.margin for e, ll in zip(self.entries, explained)
-        ]
-        spawned = False
-        if any(accepts):
-            self.unexplained.clear()
-            index = max((i for i, ok in enumerate(accepts) if ok), key=lambda i: float(explained[i]))
-            owner, learned = self.entries[index], [episode]
-        else:
-            self.unexplained.append(episode)
-            owner, learned = None, []
-            if len(self.unexplained) >= rule.patience:
-                owner, learned, spawned = self._spawn(self.entries[int(explained.argmax())]), list(self.unexplained), True
-                self.unexplained.clear()
-                weights = torch.full((len(self.entries),), rule.floor)
-                weights[-1] = 1.0
-                self.belief = floored(weights, rule.floor)
+        """One training episode's transitions: the belief moves, the episode goes to the
+        model that it teaches (or is held, or a model is spawned for the held ones), and
+        that model learns (the world model learns from every episode all the same).
+        -> ``library/*`` metrics, and the owner's ``loss/teammate`` when a model learned."""
+        explained = self._update_belief(episode)
+        owner, learned, spawned = self._assign(episode, explained)
         metrics = {
             "library/models": float(len(self.entries)),
             "library/owner": float(-1 if owner is None else self.entries.index(owner)),
@@ -193,11 +171,54 @@ class TeammateLibrary:
         }
         if owner is not None:
             ll = float(explained.max() if spawned else explained[self.entries.index(owner)])
-            owner.fit = ll if owner.fit is None else rule.fit_decay * owner.fit + (1 - rule.fit_decay) * ll
-            for held in learned:
-                losses = owner.learn(held, self.config)
-            metrics["loss/teammate"] = losses["loss/teammate"]
+            metrics["loss/teammate"] = self._teach(owner, learned, ll)
         return metrics
+
+    def _update_belief(self, episode: TensorDictBase) -> torch.Tensor:
+        """Move the belief by the episode's observed joint actions; -> how well each model
+        explains the episode, ``ll_i`` [k] (mean log probability per teammate action,
+        held out: before any model learns from it)."""
+        joint_ll = torch.stack([joint_log_likelihood(e.model, episode) for e in self.entries]).cpu()  # [k, T]
+        self.belief = updated_belief(self.belief, joint_ll, self.rule)
+        return joint_ll.mean(-1) / episode.get(("next", "teammate_action")).shape[-1]
+
+    def _assign(
+        self, episode: TensorDictBase, explained: torch.Tensor
+    ) -> tuple[LibraryEntry | None, list[TensorDictBase], bool]:
+        """Which model the episode teaches: the accepting model that explains it best; with
+        none accepting, the episode is held, and the ``patience``-th held in a row spawns a
+        model for them all. -> (owner or None, the episodes it learns from, whether it was spawned)."""
+        rule = self.rule
+        accepts = [
+            e.episodes < rule.min_episodes or float(ll) >= e.fit - rule.margin for e, ll in zip(self.entries, explained)
+        ]
+        if any(accepts):
+            self.unexplained.clear()
+            index = max((i for i, ok in enumerate(accepts) if ok), key=lambda i: float(explained[i]))
+            return self.entries[index], [episode], False
+        self.unexplained.append(episode)
+        if len(self.unexplained) < rule.patience:
+            return None, [], False
+        held = list(self.unexplained)
+        self.unexplained.clear()
+        return self._spawn_for_new_team(explained), held, True
+
+    def _spawn_for_new_team(self, explained: torch.Tensor) -> LibraryEntry:
+        """A model for a team none explains: a copy of the one that explained the last
+        episode best, which takes the belief (the others at ``floor``)."""
+        entry = self._spawn(self.entries[int(explained.argmax())])
+        weights = torch.full((len(self.entries),), self.rule.floor)
+        weights[-1] = 1.0
+        self.belief = floored(weights, self.rule.floor)
+        return entry
+
+    def _teach(self, owner: LibraryEntry, episodes: list[TensorDictBase], ll: float) -> float:
+        """``owner``'s running fit moves to ``ll`` and it learns from ``episodes``; -> its last loss."""
+        decay = self.rule.fit_decay
+        owner.fit = ll if owner.fit is None else decay * owner.fit + (1 - decay) * ll
+        for episode in episodes:
+            losses = owner.learn(episode, self.config)
+        return losses["loss/teammate"]
 
     def state_dict(self) -> dict[str, Any]:
         return {
