@@ -26,6 +26,7 @@ import reference as ref  # noqa: E402
 from adhoc_torchrl.envs.registry import TEAMS  # noqa: E402
 from adhoc_torchrl.envs.pursuit_env import PursuitEnv  # noqa: E402
 from adhoc_torchrl.envs.rules import transition  # noqa: E402
+from adhoc_torchrl.machine import machine_line  # noqa: E402
 
 
 def rate(step, seconds: float, per_call: int) -> float:
@@ -81,6 +82,7 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[5, 10, 20])
     parser.add_argument("--batches", type=int, nargs="+", default=[1, 1024])
     args = parser.parse_args()
+    print(machine_line(), flush=True)
     torch.set_num_threads(1)  # small tensors: a second thread costs more in sync than it gives
 
     kinds = ["env", "rules", *TEAMS]

@@ -24,6 +24,7 @@ from play import random_play  # noqa: E402
 from adhoc_torchrl.learning.buffer import rollout_transitions  # noqa: E402
 from adhoc_torchrl.learning.config import LearnerConfig  # noqa: E402
 from adhoc_torchrl.learning.learner import OnlineLearner  # noqa: E402
+from adhoc_torchrl.machine import machine_line  # noqa: E402
 
 
 def slot_scores(learner: OnlineLearner, held_out) -> tuple[list[float], list[float]]:
@@ -40,6 +41,7 @@ def main() -> None:
     parser.add_argument("--size", type=int, default=10)
     parser.add_argument("--members", nargs=3, default=["greedy", "aware", "probabilistic"])
     args = parser.parse_args()
+    print(machine_line(), flush=True)
     torch.set_num_threads(1)
     team = f"mixed team.members={args.members}"
     train = random_play("mixed", args.size, episodes=200, seed=0, max_steps=100, team_options={"members": args.members})

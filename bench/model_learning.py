@@ -23,6 +23,7 @@ from play import random_play  # noqa: E402
 
 from adhoc_torchrl.learning.buffer import rollout_transitions  # noqa: E402
 from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner  # noqa: E402
+from adhoc_torchrl.machine import machine_line  # noqa: E402
 
 COLUMNS = (  # name, width, format of a value
     ("team", 7, "<"), ("N", 3, ">"), ("model", 11, "<"), ("episodes", 8, ">"), ("transitions", 11, ">"),
@@ -57,6 +58,7 @@ def parse_args() -> argparse.Namespace:
 
 def main() -> None:
     args = parse_args()
+    print(machine_line(), flush=True)
     torch.set_num_threads(1)
     regime = "each update on the last episode alone" if args.data == "episode" else "each update on every transition so far"
     print(f"data regime: {args.data} ({regime}; the protocol's default is learner.data=buffer)")

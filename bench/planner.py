@@ -46,6 +46,7 @@ from adhoc_torchrl.planning.types import SearchConfig  # noqa: E402
 from adhoc_torchrl.planning.simulators import learned_simulator, plastic_simulator  # noqa: E402
 from adhoc_torchrl.envs.teams import greedy  # noqa: E402
 from adhoc_torchrl.envs.rules import sample_start_positions, transition  # noqa: E402
+from adhoc_torchrl.machine import machine_line  # noqa: E402
 
 
 class Counted:
@@ -158,6 +159,7 @@ def main() -> None:
     parser.add_argument("--b1-states", type=int, default=10, help="states timed one at a time")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (training runs use 1)")
     args = parser.parse_args()
+    print(machine_line(), flush=True)
     torch.set_num_threads(args.threads)
     sizes = args.sizes or ([5, 10] if args.quick else [5, 10, 20])
     config = PlannerConfig(playouts=args.playouts or (100 if args.quick else 1000), depth=args.depth)

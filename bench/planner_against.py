@@ -91,6 +91,9 @@ def main() -> None:
         return
     if not args.commit:
         parser.error("name the commit to compare with, e.g. 1f119a7")
+    from adhoc_torchrl.machine import machine_line
+
+    print(machine_line(), flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         other = Path(tmp) / "other"
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(other), args.commit], check=True,

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from adhoc_torchrl.experiment.config import compose_config
 from adhoc_torchrl.experiment.protocol import Experiment
+from adhoc_torchrl.machine import machine_line
 
 
 def main() -> None:
@@ -28,6 +29,7 @@ def main() -> None:
     parser.add_argument("--rollout", choices=["random", "team"], default="random")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
+    print(machine_line(), flush=True)
     for team, size in ((team, size) for team in args.teams for size in args.sizes):
         scores = {}
         for agent in ("handcoded", "plastic"):

@@ -21,6 +21,7 @@ from pathlib import Path
 from adhoc_torchrl.agents.registry import make_agent
 from adhoc_torchrl.experiment.config import compose_config
 from adhoc_torchrl.experiment.protocol import Experiment
+from adhoc_torchrl.machine import machine_line
 
 
 def paired(agent: str, team: str, size: int, train: int, episodes: int) -> dict:
@@ -50,6 +51,7 @@ def main() -> None:
     parser.add_argument("--train", type=int, default=50, help="training episodes before the evaluations")
     parser.add_argument("--episodes", type=int, default=100, help="evaluation episodes")
     args = parser.parse_args()
+    print(machine_line(), flush=True)
     print(f"{'agent':<11} {'team':<7} {'N':>3} {'fp32 steps [90% CI]':>24} {'bf16 steps [90% CI]':>24} "
           f"{'fp32, other seed':>24} {'s fp32':>7} {'s bf16':>7}", flush=True)
     for team in args.teams:

@@ -20,6 +20,7 @@ from pathlib import Path
 
 from adhoc_torchrl.experiment.config import compose_config
 from adhoc_torchrl.experiment.protocol import Experiment
+from adhoc_torchrl.machine import machine_line
 
 TRAIN_EPISODES, EVALUATIONS, EVAL_EPISODES = 200, 3, 100
 
@@ -53,6 +54,7 @@ def main() -> None:
     parser.add_argument("--eval-episodes", type=int, default=10, help="measured evaluation episodes")
     parser.add_argument("--quick", action="store_true", help="greedy team, N = 5 and 10")
     args = parser.parse_args()
+    print(machine_line(), flush=True)
     if args.quick:
         args.teams, args.sizes = ["greedy"], [5, 10]
 

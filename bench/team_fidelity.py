@@ -28,6 +28,7 @@ from adhoc_torchrl.experiment.config import compose_config, team_options  # noqa
 from adhoc_torchrl.experiment.protocol import Experiment  # noqa: E402
 from adhoc_torchrl.envs.registry import make_team  # noqa: E402
 from adhoc_torchrl.envs.rules import captured, sample_start_positions, transition  # noqa: E402
+from adhoc_torchrl.machine import machine_line  # noqa: E402
 
 
 def visited_states(team, size: int, starts: int, steps: int, generator: torch.Generator) -> torch.Tensor:
@@ -63,6 +64,7 @@ def main() -> None:
     parser.add_argument("--states", type=int, default=2000, help="states per kind for the agreement")
     parser.add_argument("--override", nargs="*", default=[], help="config overrides, e.g. team.path=shortest")
     args = parser.parse_args()
+    print(machine_line(), flush=True)
     print(f"{'team':7s} {'N':>3s} | {'mean steps [90% CI]':>24s} capped | agree random  agree on-policy | overrides")
     for name in args.teams:
         for size in args.sizes:

@@ -34,7 +34,7 @@ hydra:
       Worlds:  5, 10, 20, or world.size=N for any N >= 3
 
       Main settings (python train.py --cfg job prints them all with their defaults):
-        planner.playouts, planner.depth, planner.c, planner.rollout=random|team, planner.precision=bf16|fp32
+        planner.playouts, planner.depth, planner.c, planner.rollout=random|team, planner.precision=auto|bf16|fp32
         learner.world_model=mse|categorical, learner.epochs, learner.data=buffer|episode
         train.epsilon, train.evaluate_after=[1,50,200], train.team_schedule=[[greedy,200],[aware,200]]
         eval.episodes, seed, device=cpu|cuda, threads=auto|N

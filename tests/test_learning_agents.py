@@ -24,3 +24,13 @@ def test_mcts_beats_random_after_ten_episodes_on_the_same_start_states(tmp_path)
     # episodes mcts is still at 16-38; after one it is no better than random (36-38).
     assert learned["mean"] < 0.6 * baseline["mean"], (learned["mean"], baseline["mean"])
     assert learned["capped"] <= 3 < baseline["capped"], (learned["capped"], baseline["capped"])
+
+
+def test_the_run_log_says_which_precision_the_planner_networks_compute_in(tmp_path, caplog):
+    from adhoc_torchrl.learning.precision import resolved_precision
+
+    caplog.set_level("INFO")
+    run(compose_config("agent=mcts", "world='5'", "eval.episodes=2", "world.max_steps=5", "planner.playouts=4",
+                       "train.evaluate_after=[1]", "logger.tensorboard=false"), tmp_path, progress=False)
+    chosen = resolved_precision("auto")
+    assert f"the planner's networks compute in {chosen} (planner.precision=auto)" in caplog.text

@@ -136,3 +136,15 @@ def test_every_agent_is_an_agent_and_building_a_run_leaves_torch_as_it_was(agent
     assert all(torch.equal(a, b) for a, b in zip(*(torch.utils._pytree.tree_leaves(s) for s in
                                                     (experiment.agent.random_state(), state))))
 
+
+def test_results_name_the_planner_precision_and_the_machine(tmp_path):
+    from adhoc_torchrl.learning.precision import resolved_precision
+    from adhoc_torchrl.machine import RECORDED_FLAGS
+
+    results = run(compose_config("agent=random", "world='5'", "eval.episodes=2", "logger.tensorboard=false"),
+                  tmp_path, progress=False)
+    assert results == json.loads((tmp_path / "results.json").read_text())
+    assert results["planner_precision"] == resolved_precision("auto") and results["config"]["planner"]["precision"] == "auto"
+    machine = results["machine"]
+    assert machine["torch"] == torch.__version__ and machine["cpu"]
+    assert list(machine["cpu_flags"]) == list(RECORDED_FLAGS)

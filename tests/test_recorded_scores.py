@@ -15,8 +15,10 @@ from adhoc_torchrl.experiment.config import compose_config
 from adhoc_torchrl.experiment.protocol import run
 
 RECORDED = Path(__file__).with_name("recorded_scores.json")
+# planner.precision=bf16: the scores were recorded with the planner's networks in bf16,
+# which planner.precision=auto chooses only where the CPU computes bf16 natively
 SMALL = ("world='5'", "eval.episodes=8", "planner.playouts=16", "world.max_steps=40",
-         "train.evaluate_after=[1,2]", "logger.tensorboard=false", "seed=3")
+         "train.evaluate_after=[1,2]", "logger.tensorboard=false", "seed=3", "planner.precision=bf16")
 CASES = {
     "handcoded-greedy": ("agent=handcoded", "team=greedy"),
     "handcoded-aware": ("agent=handcoded", "team=aware"),

@@ -4,6 +4,7 @@ teammate models (``mcts``, the thesis's agent), or over a learned world model an
 library of learned teammate models (``mcts_library``)."""
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 import torch
@@ -17,11 +18,13 @@ from adhoc_torchrl.learning.config import LearnerConfig, LibraryConfig
 from adhoc_torchrl.learning.learner import OnlineLearner, initial_models
 from adhoc_torchrl.learning.library import TeammateLibrary
 from adhoc_torchrl.learning.metrics import teammate_metrics
-from adhoc_torchrl.learning.precision import planner_models
+from adhoc_torchrl.learning.precision import planner_models, resolved_precision
 from adhoc_torchrl.planning.policy import MCTSPolicy
 from adhoc_torchrl.planning.simulators import learned_simulator, plastic_nn_simulator, plastic_simulator, team_rollout
 from adhoc_torchrl.planning.types import PlannerConfig, RolloutPolicy, Simulator
 from adhoc_torchrl.seeding import stream
+
+log = logging.getLogger(__name__)
 
 
 class LearningAgent(AdHocAgent):
@@ -83,6 +86,15 @@ def planner(cfg, simulator: Simulator, generator: torch.Generator, team_rollout:
     return MCTSPolicy(simulator, PlannerConfig.from_section(cfg.planner, "planner"), team_rollout, generator=generator)
 
 
+def networks_precision(cfg, env: AdHocEnv) -> str:
+    """The precision the search runs the learned networks in (``planner.precision``
+    resolved for the env's device), said in the run's log."""
+    precision = resolved_precision(cfg.planner.precision, env.device)
+    chosen = f" (planner.precision={cfg.planner.precision})" if precision != cfg.planner.precision else ""
+    log.info(f"the planner's networks compute in {precision}{chosen}")
+    return precision
+
+
 def build_plastic(cfg, env: AdHocEnv) -> AdHocAgent:
     generator = stream(cfg.seed, "agent", env.device)
     # the team playing now, also after a team switch: plastic is told the true team
@@ -95,7 +107,7 @@ def _learning_planner(cfg, env: AdHocEnv, simulator_of) -> LearningAgent:
     learner = OnlineLearner(env.size, LearnerConfig.from_section(cfg.learner, "learner"), seed=int(cfg.seed),
                             device=env.device)
     # the search runs the learner's models, or copies of them in planner.precision
-    world, teammates = planner_models(cfg.planner.precision, learner.world_model, learner.teammate_model)
+    world, teammates = planner_models(networks_precision(cfg, env), learner.world_model, learner.teammate_model)
     policy = planner(cfg, simulator_of(world, teammates), generator, teammates.sample_as_team)
     return LearningAgent(policy, generator, learner, float(cfg.train.epsilon))
 
@@ -115,10 +127,11 @@ def build_mcts_library(cfg, env: AdHocEnv) -> LibraryAgent:
     learner = OnlineLearner(env.size, config, seed=seed, learn_teammates=False, device=env.device)
     first, _ = initial_models(env.size, config, seed)  # mcts's teammate model, as it starts
     first = first.to(env.device)
+    precision = networks_precision(cfg, env)
     library = TeammateLibrary(
         first, stream(seed, "learner_batches"), config, LibraryConfig.from_section(cfg.agent, "agent"),
-        cfg.planner.precision, stream(seed, "library"),
+        precision, stream(seed, "library"),
     )
-    (world,) = planner_models(cfg.planner.precision, learner.world_model)
+    (world,) = planner_models(precision, learner.world_model)
     policy = planner(cfg, learned_simulator(world, library), generator, library.sample_as_team)
     return LibraryAgent(policy, generator, learner, library, float(cfg.train.epsilon))

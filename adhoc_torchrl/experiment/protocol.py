@@ -29,6 +29,8 @@ from adhoc_torchrl.experiment.checkpoint import (
 from adhoc_torchrl.experiment.config import team_at, torch_threads
 from adhoc_torchrl.experiment.evaluation import Unfinished, evaluation_start_states, play_episodes, summarize
 from adhoc_torchrl.experiment.signals import reraise_interrupt, sigterm_as_interrupt
+from adhoc_torchrl.learning.precision import resolved_precision
+from adhoc_torchrl.machine import machine_record
 from adhoc_torchrl.seeding import evaluation_seed, stream_seed
 
 
@@ -169,6 +171,8 @@ class Experiment:
             "learns": self.agent.learns,
             "trained_episodes": self.episode,
             "start_states_sha1": hashlib.sha1(self.starts.numpy().tobytes()).hexdigest(),
+            "planner_precision": resolved_precision(self.cfg.planner.precision, self.cfg.device),
+            "machine": machine_record(self.cfg.device),
             "config": self.config,
             "evaluations": self.evaluations,
         }

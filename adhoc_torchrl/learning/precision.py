@@ -13,18 +13,28 @@ weights again before answering.
 from __future__ import annotations
 
 import copy
+import warnings
+from typing import Callable
 
 import torch
 from torch import nn
 
+from adhoc_torchrl.machine import native_bf16
+
 PRECISIONS = {"fp32": torch.float32, "bf16": torch.bfloat16}
 
 
-def _fused_linear_available(dtype: torch.dtype) -> bool:
-    """oneDNN's fused linear(+ReLU) kernel, the one inductor emits on CPU: in bf16 it is
-    about 2x faster than ``nn.Linear`` then ``ReLU`` (ReLU alone costs as much as the
-    product there)."""
-    return dtype == torch.bfloat16 and torch.backends.mkldnn.is_available() and hasattr(torch.ops.mkldnn, "_linear_pointwise")
+def onednn_linear_pointwise() -> Callable | None:
+    """oneDNN's fused linear(+ReLU) op, the one inductor emits on CPU, or None where this
+    torch build has none. In bf16 it is about 2x faster than ``nn.Linear`` then ``ReLU``
+    (ReLU alone costs as much as the product there). It is a private op: a build may
+    lack it, and a CPU without bf16 support (AVX2 only) refuses it at the first call."""
+    if not torch.backends.mkldnn.is_available():
+        return None
+    try:
+        return torch.ops.mkldnn._linear_pointwise
+    except (AttributeError, RuntimeError):
+        return None
 
 
 def padded_rows(rows: int) -> int:
@@ -49,7 +59,8 @@ class LowPrecisionMLP(nn.Module):
         super().__init__()
         self.layers = nn.ModuleList(m.to(dtype) for m in net if isinstance(m, nn.Linear))
         self.dtype = dtype
-        self.fused_on_cpu = _fused_linear_available(dtype)  # decided once: the planner calls forward millions of times
+        # looked up once: the planner calls forward millions of times
+        self.fused = onednn_linear_pointwise() if dtype == torch.bfloat16 else None
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.device.type != "cpu":
@@ -60,12 +71,27 @@ class LowPrecisionMLP(nn.Module):
         return self._layers(flat)[:rows].float().view(*leading, -1)
 
     def _layers(self, x: torch.Tensor) -> torch.Tensor:
+        """The layers on ``x``: through oneDNN's fused op on CPU while it works, else (no
+        such op, or it failed once) through public torch, which computes the same
+        products to bf16 rounding."""
+        if self.fused is not None and x.device.type == "cpu":
+            try:
+                return self._fused_layers(x)
+            except RuntimeError as error:
+                reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+                warnings.warn(f"oneDNN's fused linear is unavailable here ({reason}); "
+                              "the planner's bf16 networks use torch's linear", RuntimeWarning, stacklevel=2)
+                self.fused = None
+        return self._public_layers(x)
+
+    def _fused_layers(self, x: torch.Tensor) -> torch.Tensor:
         last = len(self.layers) - 1
-        if self.fused_on_cpu and x.device.type == "cpu":
-            fused = torch.ops.mkldnn._linear_pointwise
-            for i, layer in enumerate(self.layers):
-                x = fused(x, layer.weight, layer.bias, "none" if i == last else "relu", [], "")
-            return x
+        for i, layer in enumerate(self.layers):
+            x = self.fused(x, layer.weight, layer.bias, "none" if i == last else "relu", [], "")
+        return x
+
+    def _public_layers(self, x: torch.Tensor) -> torch.Tensor:
+        last = len(self.layers) - 1
         for i, layer in enumerate(self.layers):
             x = layer(x) if i == last else torch.relu_(layer(x))
         return x
@@ -108,9 +134,20 @@ class PlannerCopy:
         return self.current().sample_next(positions, joint_action, generator)
 
 
+def resolved_precision(precision: str, device: torch.device | str = "cpu") -> str:
+    """``planner.precision`` as the planner runs it: ``auto`` is bf16 where ``device``
+    computes bf16 natively (``machine.native_bf16``), else fp32; fp32 and bf16 are themselves."""
+    if precision == "auto":
+        return "bf16" if native_bf16(device) else "fp32"
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision={precision!r} is invalid: choose one of auto, {', '.join(PRECISIONS)}")
+    return precision
+
+
 def planner_models(precision: str, *models: nn.Module) -> tuple:
     """The models as the planner runs them: themselves in fp32, else a ``PlannerCopy``
-    of each in ``precision`` (both sample through the same methods)."""
+    of each in ``precision`` (both sample through the same methods); ``precision`` is
+    resolved already (``resolved_precision``)."""
     if precision not in PRECISIONS:
         raise ValueError(f"precision={precision!r} is invalid: choose one of {', '.join(PRECISIONS)}")
     if precision == "fp32":

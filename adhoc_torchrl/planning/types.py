@@ -50,7 +50,7 @@ class SearchConfig(Settings):
 
 
 ROLLOUTS = ("random", "team")
-PRECISIONS = ("fp32", "bf16")  # learning/precision.py's PRECISIONS, by name
+PRECISIONS = ("auto", "fp32", "bf16")  # auto: bf16 where the device computes it natively (learning/precision.py)
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,7 @@ class PlannerConfig(SearchConfig):
     rollout: str = choice("random", ROLLOUTS)  # random (the thesis) or team: predator 0 moves as the agent thinks the team would
     parallel_batch: int = integer(1024, minimum=1)  # root parallelism: trees per state = parallel_batch // states searched
     min_tree_playouts: int = integer(8, minimum=1)  # ... but no tree with fewer playouts than this
-    precision: str = choice("bf16", PRECISIONS)  # the learned networks in the search (mcts, plastic_nn); training stays fp32
+    precision: str = choice("auto", PRECISIONS)  # the learned networks in the search (mcts, plastic_nn); training stays fp32
 
 
 @dataclass

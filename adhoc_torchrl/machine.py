@@ -1,0 +1,83 @@
+"""What the machine computes natively, and the record of it that results and benches carry.
+
+One capability check, ``native_bf16``, decides ``planner.precision=auto``: bf16 where
+the device has bf16 arithmetic (x86 CPUs with avx512_bf16 or AMX, CUDA GPUs that
+compute it), fp32 elsewhere, where bf16 is emulated and slower than fp32.
+"""
+from __future__ import annotations
+
+import platform
+from functools import lru_cache
+from pathlib import Path
+from typing import TYPE_CHECKING, Iterable
+
+if TYPE_CHECKING:  # annotations only: the config checks import this module before torch loads
+    import torch
+
+CPUINFO = Path("/proc/cpuinfo")
+BF16_FLAGS = ("avx512_bf16", "amx_bf16")  # either gives the CPU bf16 matrix arithmetic
+RECORDED_FLAGS = ("avx512_bf16", "amx_bf16", "amx_tile", "avx512f", "avx2")  # the ones that decide the kernels
+
+
+@lru_cache(maxsize=None)
+def _cpuinfo() -> tuple[str, frozenset[str]]:
+    """(CPU model, feature flags) of the first processor in /proc/cpuinfo; where there
+    is none (not Linux), the platform's name for the processor and no flags."""
+    fields: dict[str, str] = {}
+    try:
+        for line in CPUINFO.read_text().splitlines():
+            key, _, value = line.partition(":")
+            fields.setdefault(key.strip(), value.strip())
+    except OSError:
+        pass
+    model = fields.get("model name") or platform.processor() or platform.machine()
+    return model, frozenset((fields.get("flags") or fields.get("Features") or "").split())
+
+
+def cpu_model() -> str:
+    return _cpuinfo()[0]
+
+
+def cpu_flags() -> frozenset[str]:
+    return _cpuinfo()[1]
+
+
+def native_bf16(device: "torch.device | str" = "cpu", flags: Iterable[str] | None = None) -> bool:
+    """Whether ``device`` computes bf16 natively: a CUDA GPU that supports it without
+    emulation, or a CPU with one of ``BF16_FLAGS`` (``flags``: this CPU's, unless given)."""
+    import torch
+
+    device = torch.device(device)
+    if device.type == "cuda":
+        return torch.cuda.is_available() and torch.cuda.is_bf16_supported(including_emulation=False)
+    if device.type != "cpu":
+        return False
+    present = cpu_flags() if flags is None else set(flags)
+    return any(flag in present for flag in BF16_FLAGS)
+
+
+def machine_record(device: "torch.device | str" = "cpu") -> dict:
+    """What ran the numbers: the CPU model, which of ``RECORDED_FLAGS`` it has, torch's
+    vector capability and version, and the GPU where ``device`` is one."""
+    import torch
+
+    flags = cpu_flags()
+    record = {
+        "cpu": cpu_model(),
+        "cpu_flags": {flag: flag in flags for flag in RECORDED_FLAGS},
+        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "torch": torch.__version__,
+    }
+    if torch.device(device).type == "cuda" and torch.cuda.is_available():
+        record["gpu"] = torch.cuda.get_device_name(torch.device(device))
+    return record
+
+
+def machine_line(device: "torch.device | str" = "cpu") -> str:
+    """``machine_record`` as one line, for a bench's output."""
+    record = machine_record(device)
+    have = [flag for flag, present in record["cpu_flags"].items() if present]
+    lack = [flag for flag, present in record["cpu_flags"].items() if not present]
+    gpu = f"; gpu {record['gpu']}" if "gpu" in record else ""
+    return (f"machine: {record['cpu']}; flags {' '.join(have) or 'none'} (not {' '.join(lack) or '-'}); "
+            f"torch {record['torch']} ({record['cpu_capability']}){gpu}")
