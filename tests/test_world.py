@@ -33,6 +33,18 @@ def test_moves_match_reference_with_order_and_prey_fixed(size, generator):
         assert result == ref.apply_moves(world, m, o, size)
 
 
+@pytest.mark.parametrize("batch, size", [(37, 5), (300, 50)])
+def test_start_states_drawn_a_block_at_a_time_are_the_ones_one_draw_gives(batch, size, monkeypatch):
+    from adhoc_torchrl.envs import rules
+
+    whole_generator, blocks_generator = (torch.Generator().manual_seed(4) for _ in range(2))
+    whole = sample_start_positions(batch, size, whole_generator)
+    monkeypatch.setattr(rules, "SAMPLER_FLOATS", 3 * size * size + 1)  # three worlds a block
+    blocks = sample_start_positions(batch, size, blocks_generator)
+    assert torch.equal(whole, blocks)
+    assert torch.equal(whole_generator.get_state(), blocks_generator.get_state())  # later draws are the same too
+
+
 def test_start_states_distinct_and_uniform(generator):
     size, batch = 4, 40000
     positions = sample_start_positions(batch, size, generator)

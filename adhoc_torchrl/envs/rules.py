@@ -26,13 +26,27 @@ def check_size(size: int) -> int:
     return size
 
 
+SAMPLER_FLOATS = 1 << 22  # the most random scores the start-state sampler holds at once (16 MB)
+
+
 def sample_start_positions(
     batch: int, size: int, generator: torch.Generator | None = None, device=None
 ) -> torch.Tensor:
-    """Five distinct cells drawn uniformly at random: [batch, 5, 2]."""
-    scores = torch.rand(batch, size * size, generator=generator, device=device)
-    cells = scores.argsort(dim=-1)[:, :NUM_ENTITIES]  # [B, 5] distinct flat cell ids
-    return torch.stack((cells // size, cells % size), dim=-1)
+    """Five distinct cells drawn uniformly at random: [batch, 5, 2].
+
+    Each world's five cells are those with the lowest of N^2 uniform scores. The scores
+    are drawn a block of worlds at a time, at most ``SAMPLER_FLOATS`` of them held at
+    once: on the CPU the generator yields the same numbers in blocks as in one draw, so
+    the cells are the same for any batch.
+    """
+    cells = size * size
+    rows = max(1, SAMPLER_FLOATS // cells)  # worlds per block
+    blocks = [
+        torch.rand(min(rows, batch - start), cells, generator=generator, device=device).argsort(dim=-1)[:, :NUM_ENTITIES]
+        for start in range(0, batch, rows)
+    ]
+    ids = torch.cat(blocks) if blocks else torch.empty((0, NUM_ENTITIES), dtype=torch.long, device=device)  # [B, 5]
+    return torch.stack((ids // size, ids % size), dim=-1)
 
 
 def captured(positions: torch.Tensor, size: int) -> torch.Tensor:

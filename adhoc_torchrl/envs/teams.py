@@ -5,7 +5,7 @@ giving every predator's action under that team's (homogeneous) rule; the ad hoc
 env takes the teammates' entries from it. Random fallbacks draw from the
 generator they are handed, so runs are reproducible.
 
-By default the rules are the thesis code's (SPEC.md §2), the code that produced
+By default the rules are the thesis code's (docs/world.md), the code that produced
 its table; each point where the thesis text or an earlier reading differs is a
 keyword option (``make_team`` and ``conf/team/*.yaml`` name them).
 
@@ -112,7 +112,7 @@ def greedy(
     *,
     cell_order: Sequence[int] = NEIGHBOUR_ORDER,
 ) -> torch.Tensor:
-    """Greedy predators (SPEC.md §2), each on its own:
+    """Greedy predators (docs/world.md), each on its own:
 
     1. next to the prey: step into it (blocked unless the prey has moved away);
     2. else the target is the nearest of the prey's free neighbour cells, the
@@ -183,7 +183,7 @@ def aware(
     held_destination: str = HELD_DESTINATION[0],
     path: str = PATHS[0],
 ) -> torch.Tensor:
-    """Teammate-aware predators (SPEC.md §2), as a team:
+    """Teammate-aware predators (docs/world.md), as a team:
 
     1. the four cells around the prey are handed out one at a time: every
        unassigned predator's nearest remaining cell is found, and the predator
@@ -239,9 +239,9 @@ def _thesis_first_step(
     cell its search tested; elsewhere the table's step if it starts a shortest
     path, else the first shortest step in the scan order (``place``: each move's place in it, ``scan``).
     """
-    table = thesis_path_table(tables.size, predators.device)
     cells = tables.size * tables.size
     key = tables.offset_id(predators, dest) * NUM_MOVES + prey_side  # [4 pred, B]
+    table = thesis_path_table(tables.size, predators.device).searched(key)
     prefer = table.first.index_select(0, key.view(-1)).view(key.shape)  # int16, -1: none
     # Predator j seen from predator i, at [j, i]: [4 mate, 4 pred, B].
     mates = tables.offset_id(predators.unsqueeze(0), predators.unsqueeze(1))

@@ -1,7 +1,7 @@
 """The ad hoc agent's online learning of its two models (thesis §5.3).
 
 After each episode its transitions go into the replay buffer and the models
-take ``epochs`` passes of Adam over the buffer (``data="buffer"``, SPEC.md §6)
+take ``epochs`` passes of Adam over the buffer (``data="buffer"``, docs/learning.md)
 or over that episode alone (``data="episode"``, the thesis text's variant).
 """
 from __future__ import annotations
