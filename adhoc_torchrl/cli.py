@@ -21,7 +21,7 @@ from hydra.errors import HydraException
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, CheckpointError, resumable
+from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, CheckpointError, run_is_complete
 from adhoc_torchrl.experiment.config import ConfigError, compose_config, quote_group_values, refusal, torch_threads, validate
 from adhoc_torchrl.experiment.signals import Terminated, hold_interrupt, interrupt_behind, release_interrupt
 
@@ -49,7 +49,7 @@ def run_job(cfg: DictConfig) -> None:
         from adhoc_torchrl.experiment.protocol import run
 
         release_interrupt()  # held (a single run) while Hydra starts and torch loads
-        if resumable(cfg, run_dir):
+        if run_is_complete(cfg, run_dir):
             log.info(f"the run in {run_dir} is complete: nothing to do")
             return
         log.info(f"run directory: {run_dir}; torch threads: {torch_threads(cfg.threads)} (threads={cfg.threads})")
@@ -93,7 +93,7 @@ def preflight(argv: list[str]) -> str | None:
         with open_dict(cfg):
             del cfg["hydra"]
         validate(cfg)
-        if not sweep and resumable(cfg, run_dir):
+        if not sweep and run_is_complete(cfg, run_dir):
             return f"the run in {run_dir} is complete: nothing to do"
     return None
 

@@ -1,7 +1,7 @@
 """One seeding block: every random stream of a run, derived from its ``seed`` by purpose.
 
-Each stream gets its own torch generator (or, for the global RNG, its own
-seed), so adding a draw to one never shifts another, and two streams never
+Each stream gets its own torch generator (or, for code that draws from the global
+RNG, its own seed), so adding a draw to one never shifts another, and two streams never
 start equal. Purposes split the run seed as ``seed * SPLIT + k``: for any one
 run seed they all differ. Two are derived otherwise: the training env is
 seeded with the run seed itself, and each evaluation with the run seed and its
@@ -22,7 +22,7 @@ STREAMS: dict[str, int | None] = {
     "dqn_buffer": 29,  # DQN's replay sampling
     "learner_weights": 31,  # the learned models' initial weights
     "learner_batches": 37,  # the learned models' batch order
-    "torch_global": 41,  # torch's global RNG: DQN's weights and its epsilon-greedy module
+    "dqn": 41,  # DQN's initial weights and epsilon-greedy draws (TorchRL's modules draw from the global RNG)
     "library": 43,  # the library agent's spawned teammate models: their batch order
 }
 

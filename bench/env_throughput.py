@@ -21,6 +21,7 @@ import torch
 from adhoc_torchrl.envs.pursuit_env import PursuitEnv
 from adhoc_torchrl.envs.registry import TEAMS
 from adhoc_torchrl.envs.rules import transition
+from adhoc_torchrl.machine import machine_line
 from adhoc_torchrl.testing import reference as ref
 
 
@@ -77,6 +78,7 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[5, 10, 20])
     parser.add_argument("--batches", type=int, nargs="+", default=[1, 1024])
     args = parser.parse_args()
+    print(machine_line(), flush=True)
     torch.set_num_threads(1)  # small tensors: a second thread costs more in sync than it gives
 
     kinds = ["env", "rules", *TEAMS]

@@ -18,6 +18,7 @@ import torch
 from adhoc_torchrl.learning.buffer import rollout_transitions
 from adhoc_torchrl.learning.config import LearnerConfig
 from adhoc_torchrl.learning.learner import OnlineLearner
+from adhoc_torchrl.machine import machine_line
 from adhoc_torchrl.testing.play import random_play
 
 
@@ -35,6 +36,7 @@ def main() -> None:
     parser.add_argument("--size", type=int, default=10)
     parser.add_argument("--members", nargs=3, default=["greedy", "aware", "probabilistic"])
     args = parser.parse_args()
+    print(machine_line(), flush=True)
     torch.set_num_threads(1)
     team = f"mixed team.members={args.members}"
     train = random_play("mixed", args.size, episodes=200, seed=0, max_steps=100, team_options={"members": args.members})

@@ -18,6 +18,7 @@ import torch
 
 from adhoc_torchrl.learning.buffer import rollout_transitions
 from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
+from adhoc_torchrl.machine import machine_line
 from adhoc_torchrl.testing.play import random_play
 
 COLUMNS = (  # name, width, format of a value
@@ -53,6 +54,7 @@ def parse_args() -> argparse.Namespace:
 
 def main() -> None:
     args = parse_args()
+    print(machine_line(), flush=True)
     torch.set_num_threads(1)
     regime = "each update on the last episode alone" if args.data == "episode" else "each update on every transition so far"
     print(f"data regime: {args.data} ({regime}; the protocol's default is learner.data=buffer)")

@@ -24,6 +24,7 @@ from adhoc_torchrl.envs.registry import make_team
 from adhoc_torchrl.envs.rules import captured, sample_start_positions, transition
 from adhoc_torchrl.experiment.config import compose_config, team_options
 from adhoc_torchrl.experiment.protocol import Experiment
+from adhoc_torchrl.machine import machine_line
 from adhoc_torchrl.testing import reference as ref
 
 
@@ -60,6 +61,7 @@ def main() -> None:
     parser.add_argument("--states", type=int, default=2000, help="states per kind for the agreement")
     parser.add_argument("--override", nargs="*", default=[], help="config overrides, e.g. team.path=shortest")
     args = parser.parse_args()
+    print(machine_line(), flush=True)
     print(f"{'team':7s} {'N':>3s} | {'mean steps [90% CI]':>24s} capped | agree random  agree on-policy | overrides")
     for name in args.teams:
         for size in args.sizes:

@@ -239,9 +239,9 @@ def _thesis_first_step(
     cell its search tested; elsewhere the table's step if it starts a shortest
     path, else the first shortest step in the scan order (``place``: each move's place in it, ``scan``).
     """
-    table = thesis_path_table(tables.size, predators.device)
     cells = tables.size * tables.size
     key = tables.offset_id(predators, dest) * NUM_MOVES + prey_side  # [4 pred, B]
+    table = thesis_path_table(tables.size, predators.device).searched(key)
     prefer = table.first.index_select(0, key.view(-1)).view(key.shape)  # int16, -1: none
     # Predator j seen from predator i, at [j, i]: [4 mate, 4 pred, B].
     mates = tables.offset_id(predators.unsqueeze(0), predators.unsqueeze(1))
