@@ -350,6 +350,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     command = shlex.join([*PROG.split(), *(sys.argv[1:] if argv is None else argv)])
     jobs = [Job(a, t, s) for a, s, t in itertools.product(args.agents, args.sizes, args.teams)]
+    args.runs.mkdir(parents=True, exist_ok=True)  # only once every job's config has passed
     sessions = Sessions(args.runs, command)
     monitor = Monitor(jobs, args.runs)
     print(f"{len(jobs)} jobs, {args.jobs} side by side, in {args.runs} (log: {args.runs / 'sweep.log'}); "
