@@ -45,7 +45,8 @@ def test_learns_to_beat_random_on_the_same_start_states(tmp_path):
     assert dqn["trained_episodes"] == 30
 
 
-@pytest.mark.parametrize("target", [pytest.param("target_update=5", marks=pytest.mark.slow), "target_update=soft"])
+@pytest.mark.slow
+@pytest.mark.parametrize("target", ["target_update=5", "target_update=soft"])
 def test_resume_is_exact(tmp_path, monkeypatch, target):
     # A tiny buffer that wraps round, frequent target updates, epsilon still annealing.
     cfg = compose_config(

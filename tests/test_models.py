@@ -213,6 +213,7 @@ def test_categorical_prey_moves_uniformly_where_nothing_blocks_it():
     assert ((shares[:4] - 0.2).abs() < 0.1).all() and 0.15 < shares[4] < 0.35, shares
 
 
+@pytest.mark.slow
 def test_greedy_teammates_learned_on_5x5_after_a_few_dozen_episodes():
     episodes = random_play("greedy", 5, 40, seed=11)
     held = rollout_transitions(random_play("greedy", 5, 20, seed=12))

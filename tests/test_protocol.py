@@ -47,7 +47,8 @@ def event_tags(run_dir):
     return tags
 
 
-@pytest.mark.parametrize("agent", ["handcoded", "random", "plastic", "plastic_nn", "mcts", "mcts_library"])
+@pytest.mark.parametrize("agent", ["handcoded", "random", "plastic", "mcts",
+                                   *(pytest.param(a, marks=pytest.mark.slow) for a in ("plastic_nn", "mcts_library"))])
 def test_end_to_end_run_directory(agent, tmp_path):
     results = run(compose_config(f"agent={agent}", *FAST), tmp_path, progress=False)
     assert [e["after_episodes"] for e in results["evaluations"]] == [1, 3]
