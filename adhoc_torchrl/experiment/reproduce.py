@@ -215,23 +215,17 @@ class Monitor:
 
 
 def machine() -> dict:
-    """What ran the table."""
-    import torch
+    """What ran the table: ``machine.machine_record`` with the cores, memory and system."""
+    from adhoc_torchrl.machine import machine_record
 
-    cpu = platform.processor() or platform.machine()
-    try:
-        cpu = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                   if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
     try:
         kib = int(next(line.split()[1] for line in Path("/proc/meminfo").read_text().splitlines()
                        if line.startswith("MemTotal")))
         memory = f"{kib / 2**20:.0f} GiB"
     except (OSError, StopIteration):
         memory = None
-    return {"cpu": cpu, "cores": available_cores(), "memory": memory, "os": platform.platform(),
-            "python": platform.python_version(), "torch": torch.__version__}
+    return {**machine_record(), "cores": available_cores(), "memory": memory, "os": platform.platform(),
+            "python": platform.python_version()}
 
 
 def publish(args: argparse.Namespace, jobs: list[Job], sessions: Sessions, command: str) -> None:
