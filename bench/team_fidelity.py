@@ -5,7 +5,7 @@ For each team and size: the all-hand-coded team's mean steps to capture over
 script's own config and evaluation (what ``python train.py agent=handcoded
 team=<team> world=<N> eval.episodes=3000`` prints), and how often the batched
 team's action equals the thesis code's rule as the tests' pure-Python reference
-writes it (``tests/reference.py``: the exact A* for ``aware``), on random
+writes it (``adhoc_torchrl/testing/reference.py``: the exact A* for ``aware``), on random
 states and on states the team itself visits. Decisions where the rule moves at
 random are not counted. ``--override`` measures a variant, e.g.
 ``--override team.path=shortest``; its agreement is still with the thesis rule.

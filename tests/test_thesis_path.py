@@ -1,5 +1,5 @@
 """The thesis path table (envs/thesis_path.py): every search it holds is the thesis
-code's A* around the prey (tests/reference.py), and it runs only the searches a
+code's A* around the prey (adhoc_torchrl/testing/reference.py), and it runs only the searches a
 lookup needs."""
 import pytest
 import torch
