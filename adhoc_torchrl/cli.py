@@ -22,8 +22,9 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, CheckpointError, run_is_complete
-from adhoc_torchrl.experiment.config import ConfigError, compose_config, quote_group_values, refusal, torch_threads, validate
+from adhoc_torchrl.experiment.config import ConfigError, compose_config, quote_group_values, refusal, validate
 from adhoc_torchrl.experiment.signals import Terminated, hold_interrupt, interrupt_behind, release_interrupt
+from adhoc_torchrl.machine import torch_threads
 
 SWEEP = ("-m", "--multirun")
 log = logging.getLogger("train")

@@ -1,4 +1,5 @@
-"""What the machine computes natively, and the record of it that results and benches carry.
+"""What the machine computes natively, how many cores a run may use, and the record of it that
+results and benches carry.
 
 One capability check, ``native_bf16``, decides ``planner.precision=auto``: bf16 where
 the device has bf16 arithmetic (x86 CPUs with avx512_bf16 or AMX, CUDA GPUs that
@@ -6,6 +7,7 @@ compute it), fp32 elsewhere, where bf16 is emulated and slower than fp32.
 """
 from __future__ import annotations
 
+import os
 import platform
 from functools import lru_cache
 from pathlib import Path
@@ -81,3 +83,21 @@ def machine_line(device: "torch.device | str" = "cpu") -> str:
     gpu = f"; gpu {record['gpu']}" if "gpu" in record else ""
     return (f"machine: {record['cpu']}; flags {' '.join(have) or 'none'} (not {' '.join(lack) or '-'}); "
             f"torch {record['torch']} ({record['cpu_capability']}){gpu}")
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its affinity where the OS says)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def torch_threads(threads: int | str) -> int:
+    """The ``threads`` setting as a count: ``auto`` is the cores this process may use divided
+    among the jobs running side by side: the joblib launcher's ``n_jobs`` (-1: one per core), else
+    1 (a single run, Hydra's sequential sweep, or a Slurm job, whose allocation is the process's)."""
+    from hydra.core.hydra_config import HydraConfig
+
+    if threads != "auto":
+        return int(threads)
+    n_jobs = HydraConfig.get().launcher.get("n_jobs") if HydraConfig.initialized() else None
+    side_by_side = 1 if n_jobs is None else available_cores() if int(n_jobs) < 1 else int(n_jobs)
+    return max(1, available_cores() // side_by_side)

@@ -22,8 +22,9 @@ import torch
 
 from adhoc_torchrl.envs.registry import make_team
 from adhoc_torchrl.envs.rules import captured, sample_start_positions, transition
-from adhoc_torchrl.experiment.config import compose_config, team_options
+from adhoc_torchrl.experiment.config import compose_config
 from adhoc_torchrl.experiment.protocol import Experiment
+from adhoc_torchrl.experiment.schedule import team_options
 from adhoc_torchrl.machine import machine_line
 from adhoc_torchrl.testing import reference as ref
 

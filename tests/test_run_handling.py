@@ -11,8 +11,9 @@ import pytest
 import torch
 
 from adhoc_torchrl import cli
-from adhoc_torchrl.experiment.config import available_cores, compose_config
+from adhoc_torchrl.experiment.config import compose_config
 from adhoc_torchrl.experiment.protocol import Experiment, run
+from adhoc_torchrl.machine import available_cores
 from adhoc_torchrl.testing.command_line import refused_in_one_line, train
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,4 +1,4 @@
-"""The teams' options and the world's size limit, as settings that check themselves.
+"""The world's and the teams' settings (``world.*``, ``team.*``), as settings that check themselves.
 
 Torch-free, so the command line can check a config before loading torch.
 """
@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
-from adhoc_torchrl.settings import Settings, choice, listed, number
+from adhoc_torchrl.settings import Settings, choice, flag, integer, listed, number
 
 MIN_SIZE = 3  # the smallest torus on which the four cells around the prey are distinct
 MAX_SIZE = 50  # the largest world a run accepts
@@ -15,6 +15,15 @@ CELL_ORDER = ("right", "left", "up", "down")  # the thesis code's scan of the pr
 HELD_DESTINATION = ("approach", "random")  # the first of each is the default (the thesis code's)
 PATHS = ("thesis", "shortest")
 RULES = ("greedy", "aware", "probabilistic", "greedy_probabilistic")  # the teams a mixed team's members follow
+
+
+@dataclass(frozen=True)
+class WorldConfig(Settings):
+    """``world.*``: the torus and its episodes."""
+
+    size: int = integer(5, minimum=MIN_SIZE, maximum=MAX_SIZE, doc="side of the square torus: world=5|10|20, or world.size=N")
+    max_steps: int = integer(500, minimum=1, doc="step cap: a capped episode scores the cap and is counted")
+    prey_can_stay: bool = flag(True, doc="the prey's 5 moves, stay included (the thesis code); false: the thesis text's 4")
 
 
 @dataclass(frozen=True)
@@ -83,8 +92,6 @@ TEAM_OPTIONS: dict[str, type[TeamOptions]] = {
     "greedy_probabilistic": TeamOptions,
     "mixed": MixedOptions,
 }
-
-
 
 
 def team_keywords(name: str, options: dict) -> dict:

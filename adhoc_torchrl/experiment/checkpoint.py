@@ -10,8 +10,9 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any, BinaryIO, Callable, Iterable
+from typing import Any, BinaryIO, Callable
 
+from adhoc_torchrl.experiment.schedule import schedule
 from adhoc_torchrl.experiment.signals import reraise_interrupt
 
 CHECKPOINT = "checkpoint.pt"
@@ -93,12 +94,6 @@ def load_run_checkpoint(path: Path, config: dict) -> dict[str, Any]:
         saved, here = flat_config(state["config"]), flat_config(config)
         raise CheckpointError(f"checkpoint {path} belongs to another config: {key}={saved.get(key)!r} there, {here.get(key)!r} here")
     return state
-
-
-def schedule(evaluate_after: Iterable[int]) -> list[int]:
-    """The training episodes after which a run is evaluated, in order, from its
-    ``train.evaluate_after``."""
-    return sorted(set(int(c) for c in evaluate_after))
 
 
 def evaluated(evaluations: list[dict]) -> list[int]:

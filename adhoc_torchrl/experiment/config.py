@@ -1,15 +1,15 @@
 """The run's config: typed settings dataclasses in Hydra's ConfigStore, and ``validate``, the
 one check of a composed config.
 
-``RunConfig`` (the top level) and its sections ``world``, ``train``, ``eval``, ``logger`` are
-here; ``planner`` is ``PlannerConfig`` (``planning/types.py``), ``learner`` ``LearnerConfig``
-(``learning/config.py``), the agents' and teams' settings are ``AGENT_SETTINGS`` and
-``TEAM_OPTIONS``. All torch-free: a command line is checked before torch loads. Hydra refuses
+``RunConfig`` (the top level) and its sections ``eval`` and ``logger`` are here; each other
+section lives beside the code it configures: ``world`` is ``WorldConfig`` (``envs/options.py``),
+``train`` ``TrainConfig`` (``experiment/schedule.py``), ``planner`` ``PlannerConfig``
+(``planning/types.py``), ``learner`` ``LearnerConfig`` (``learning/config.py``); the agents' and
+teams' settings are ``AGENT_SETTINGS`` and ``TEAM_OPTIONS``. All torch-free: a command line is checked before torch loads. Hydra refuses
 a value of the wrong type or an unknown key as it composes; each class checks its ranges.
 """
 from __future__ import annotations
 
-import os
 import re
 from dataclasses import Field, dataclass, field, fields, make_dataclass
 from typing import Any
@@ -18,11 +18,12 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
 from adhoc_torchrl.agents.config import DQNConfig
-from adhoc_torchrl.envs.options import MAX_SIZE, MIN_SIZE, TEAM_OPTIONS
+from adhoc_torchrl.envs.options import MAX_SIZE, MIN_SIZE, TEAM_OPTIONS, WorldConfig
+from adhoc_torchrl.experiment.schedule import TrainConfig
 from adhoc_torchrl.learning.config import LearnerConfig, LibraryConfig
 from adhoc_torchrl.planning.types import PlannerConfig
 from adhoc_torchrl.seeding import MAX_SEED
-from adhoc_torchrl.settings import Settings, declared, flag, integer, integer_or, integers, listed, number, requirement, text
+from adhoc_torchrl.settings import Settings, declared, flag, integer, integer_or, number, requirement, text
 
 GROUPS = ("agent", "team", "world")
 AGENT_SETTINGS: dict[str, type[Settings]] = {"dqn": DQNConfig, "mcts_library": LibraryConfig}  # under agent.*
@@ -30,32 +31,6 @@ AGENT_SETTINGS: dict[str, type[Settings]] = {"dqn": DQNConfig, "mcts_library": L
 
 class ConfigError(ValueError):
     """A bad setting; its message is one line."""
-
-
-@dataclass(frozen=True)
-class WorldConfig(Settings):
-    size: int = integer(5, minimum=MIN_SIZE, maximum=MAX_SIZE, doc="side of the square torus: world=5|10|20, or world.size=N")
-    max_steps: int = integer(500, minimum=1, doc="step cap: a capped episode scores the cap and is counted")
-    prey_can_stay: bool = flag(True, doc="the prey's 5 moves, stay included (the thesis code); false: the thesis text's 4")
-
-
-@dataclass(frozen=True)
-class TrainConfig(Settings):
-    epsilon: float = number(0.9, 0, 1, doc="exploration of the ad hoc agent in training episodes")
-    evaluate_after: list[int] = integers([1, 50, 200], minimum=1, doc="training episodes after which it is evaluated; training stops at the last")
-    team_schedule: list[Any] = listed([], "[[team, episodes], ...] covering train.evaluate_after",
-                                      doc="the team changes without notice (replaces team=); [] keeps team=")
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        shown, kinds = [list(e) if isinstance(e, (list, tuple)) else e for e in self.team_schedule], list(TEAM_OPTIONS)
-        if not all(isinstance(e, list) and len(e) == 2 and str(e[0]) in kinds and type(e[1]) is int and e[1] >= 1 for e in shown):
-            raise ValueError(f"team_schedule={shown} is invalid: must list [team, episodes] pairs, each team one of "
-                             f"{', '.join(kinds)} and episodes >= 1")
-        covered = sum(episodes for _, episodes in shown)
-        if shown and covered < max(self.evaluate_after):
-            raise ValueError(f"team_schedule={shown} is invalid: it covers {covered} episodes, "
-                             f"train.evaluate_after reaches {max(self.evaluate_after)}")
 
 
 @dataclass(frozen=True)
@@ -97,8 +72,7 @@ class RunConfig(Settings):
                                  f"device{'s' if visible != 1 else ''}; use device=cpu, or see the README's GPU set-up")
 
 
-SECTIONS = {"world": WorldConfig, "train": TrainConfig, "eval": EvalConfig, "planner": PlannerConfig,
-            "learner": LearnerConfig, "logger": LoggerConfig}
+SECTIONS: dict[str, type[Settings]] = {f.name: f.default_factory for f in fields(RunConfig) if callable(f.default_factory)}
 
 
 def schema() -> list[tuple[str, str, type[Settings]]]:
@@ -221,41 +195,6 @@ def validate(cfg: DictConfig) -> None:
                 raise ValueError(f"{key}.{error}") from None
     except ValueError as error:
         raise ConfigError(str(error)) from None
-
-
-def team_options(cfg: DictConfig) -> dict:
-    """The team group's settings other than its name: ``make_team``'s options."""
-    return {key: value for key, value in OmegaConf.to_container(cfg.team, resolve=True).items() if key != "name"}
-
-
-def team_at(cfg: DictConfig, episode: int) -> tuple[str, dict]:
-    """The team (name, options) that plays training episode ``episode`` (1-based; an
-    evaluation after episode k plays with episode k's team): ``team=`` with its options,
-    or under ``train.team_schedule`` the scheduled team with its default options."""
-    last = 0
-    for name, episodes in cfg.train.team_schedule:
-        last += int(episodes)
-        if episode <= last:
-            return str(name), {}
-    return (str(cfg.train.team_schedule[-1][0]), {}) if cfg.train.team_schedule else (cfg.team.name, team_options(cfg))
-
-
-def available_cores() -> int:
-    """The cores this process may run on (its affinity where the OS says)."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-
-
-def torch_threads(threads: int | str) -> int:
-    """The ``threads`` setting as a count: ``auto`` is the cores this process may use divided
-    among the jobs running side by side: the joblib launcher's ``n_jobs`` (-1: one per core), else
-    1 (a single run, Hydra's sequential sweep, or a Slurm job, whose allocation is the process's)."""
-    from hydra.core.hydra_config import HydraConfig
-
-    if threads != "auto":
-        return int(threads)
-    n_jobs = HydraConfig.get().launcher.get("n_jobs") if HydraConfig.initialized() else None
-    side_by_side = 1 if n_jobs is None else available_cores() if int(n_jobs) < 1 else int(n_jobs)
-    return max(1, available_cores() // side_by_side)
 
 
 register()

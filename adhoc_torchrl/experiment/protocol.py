@@ -24,13 +24,13 @@ from adhoc_torchrl.agents.base import Agent
 from adhoc_torchrl.agents.registry import make_agent
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.experiment.checkpoint import (
-    CHECKPOINT, RUN_FORMAT, evaluated, flat_config, load_run_checkpoint, save_atomic, schedule, write_json_atomic,
+    CHECKPOINT, RUN_FORMAT, evaluated, flat_config, load_run_checkpoint, save_atomic, write_json_atomic,
 )
-from adhoc_torchrl.experiment.config import team_at, torch_threads
 from adhoc_torchrl.experiment.evaluation import Unfinished, evaluation_start_states, play_episodes, summarize
+from adhoc_torchrl.experiment.schedule import schedule, team_at
 from adhoc_torchrl.experiment.signals import reraise_interrupt, sigterm_as_interrupt
 from adhoc_torchrl.learning.precision import resolved_precision
-from adhoc_torchrl.machine import machine_record
+from adhoc_torchrl.machine import machine_record, torch_threads
 from adhoc_torchrl.seeding import evaluation_seed, stream_seed
 
 

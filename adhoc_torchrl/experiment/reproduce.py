@@ -38,8 +38,9 @@ from typing import Callable
 
 from adhoc_torchrl.cli import preflight
 from adhoc_torchrl.experiment.checkpoint import CheckpointError
-from adhoc_torchrl.experiment.config import ConfigError, available_cores, group_options
+from adhoc_torchrl.experiment.config import ConfigError, group_options
 from adhoc_torchrl.experiment.signals import Terminated, sigterm_as_interrupt
+from adhoc_torchrl.machine import available_cores, machine_record
 
 PROG = "python -m adhoc_torchrl.experiment.reproduce"
 AGENTS = ("mcts", "plastic_nn", "dqn", "plastic", "random", "handcoded")  # the costliest first
@@ -216,8 +217,6 @@ class Monitor:
 
 def machine() -> dict:
     """What ran the table: ``machine.machine_record`` with the cores, memory and system."""
-    from adhoc_torchrl.machine import machine_record
-
     try:
         kib = int(next(line.split()[1] for line in Path("/proc/meminfo").read_text().splitlines()
                        if line.startswith("MemTotal")))
