@@ -9,6 +9,7 @@ torch loads; ``train`` turns each known error or interrupt into one line and an 
 """
 from __future__ import annotations
 
+import itertools
 import logging
 import os
 import sys
@@ -17,6 +18,7 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf, open_dict
@@ -28,16 +30,6 @@ from adhoc_torchrl.machine import torch_threads
 
 SWEEP = ("-m", "--multirun")
 log = logging.getLogger("train")
-
-
-def describe(cfg: DictConfig, evaluation: dict, learns: bool) -> str:
-    """One evaluation as a line: the score, its interval, the capped count."""
-    after = evaluation["after_episodes"]
-    when = f"after {after} training episode{'' if after == 1 else 's'}" if learns else "(learns nothing)"
-    interval = ("one episode: no interval" if evaluation["episodes"] < 2 else
-                f"{evaluation['confidence']:.0%} CI [{evaluation['low']:.2f}, {evaluation['high']:.2f}]")
-    return (f"{cfg.agent.name} with {evaluation.get('team', cfg.team.name)} on {cfg.world.size}x{cfg.world.size} {when}: "
-            f"{evaluation['mean']:.2f} steps to capture, {interval}, {evaluation['capped']}/{evaluation['episodes']} capped")
 
 
 @hydra.main(config_path="pkg://adhoc_torchrl.conf", config_name="config", version_base=None)
@@ -54,12 +46,16 @@ def run_job(cfg: DictConfig) -> None:
             log.info(f"the run in {run_dir} is complete: nothing to do")
             return
         log.info(f"run directory: {run_dir}; torch threads: {torch_threads(cfg.threads)} (threads={cfg.threads})")
-        run(cfg, run_dir, progress=hydra_cfg.mode == RunMode.RUN and sys.stderr.isatty(),
-            announce=lambda evaluation, learns: log.info(describe(cfg, evaluation, learns)))
+        run(cfg, run_dir, progress=hydra_cfg.mode == RunMode.RUN and sys.stderr.isatty(), announce=log.info)
     except KeyboardInterrupt as interrupt:
         interrupt.run_dir = run_dir  # where ``train`` says to resume
         raise
     log.info(f"results: {run_dir / 'results.json'}")
+
+
+def key_of(override: str) -> str:
+    """The key an override sets, adds or removes."""
+    return override.split("=", 1)[0].lstrip("+~")
 
 
 def resume_arguments(argv: list[str]) -> list[str]:
@@ -73,28 +69,33 @@ def resume_arguments(argv: list[str]) -> list[str]:
     if not saved.is_file():
         raise ConfigError(f"resume={run_dir} is not a run directory: it has no .hydra/overrides.yaml")
     extra = [arg for arg in argv if not arg.startswith("resume=")]
-    keys = {arg.split("=", 1)[0].lstrip("+~") for arg in extra} | {"hydra.run.dir"}
-    return [*(arg for arg in OmegaConf.load(saved) if arg.split("=", 1)[0].lstrip("+~") not in keys), *extra, f"hydra.run.dir={run_dir}"]
+    keys = {key_of(arg) for arg in extra} | {"hydra.run.dir"}
+    return [*(arg for arg in OmegaConf.load(saved) if key_of(arg) not in keys), *extra, f"hydra.run.dir={run_dir}"]
+
+
+def sweep_jobs(overrides: list[str]) -> list[list[str]]:
+    """The overrides of each job of a sweep: every combination of the sweep overrides'
+    values, in the order Hydra's basic sweeper runs them."""
+    choices = [[f"{o.get_key_element()}={value}" for value in o.sweep_string_iterator()] if o.is_sweep_override() else [o.input_line]
+               for o in OverridesParser.create().parse_overrides(overrides)]
+    return [list(job) for job in itertools.product(*choices)]
 
 
 def preflight(argv: list[str]) -> str | None:
     """Compose and validate every job of the command line (each point of a sweep) and, for a
     single run, look in its directory; returns the line to stop with where that run is complete.
     A flag other than -m (--help, --cfg, ...) is Hydra's to answer."""
-    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
-    sweep = [arg for arg in argv if arg.startswith("-")]
-    if any(flag not in SWEEP for flag in sweep):
+    flags = [arg for arg in argv if arg.startswith("-")]
+    if any(flag not in SWEEP for flag in flags):
         return None
     overrides = [arg for arg in argv if arg not in SWEEP]
-    for job in BasicSweeper.split_arguments(OverridesParser.create().parse_overrides(overrides), None)[0] if sweep else [overrides]:
+    for job in sweep_jobs(overrides) if flags else [overrides]:
         cfg = compose_config(*job, hydra=True)
         run_dir = Path(cfg.hydra.run.dir)
         with open_dict(cfg):
             del cfg["hydra"]
         validate(cfg)
-        if not sweep and run_is_complete(cfg, run_dir):
+        if not flags and run_is_complete(cfg, run_dir):
             return f"the run in {run_dir} is complete: nothing to do"
     return None
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import platform
+import re
 from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Iterable
@@ -42,6 +43,19 @@ def cpu_model() -> str:
 
 def cpu_flags() -> frozenset[str]:
     return _cpuinfo()[1]
+
+
+def check_device(device: str) -> None:
+    """Refuse (``ValueError``, one line) a device that is not ``cpu`` or ``cuda[:index]``, or
+    a CUDA device this torch does not see; torch loads only for a CUDA device."""
+    if not re.fullmatch(r"cpu|cuda(:\d+)?", device):
+        raise ValueError(f"device={device} is invalid: choose cpu or cuda[:index]")
+    if device.startswith("cuda"):
+        import torch
+
+        if int(device.partition(":")[2] or 0) >= (visible := torch.cuda.device_count()):
+            raise ValueError(f"device={device} is not available: this torch {torch.__version__} sees {visible} CUDA "
+                             f"device{'s' if visible != 1 else ''}; use device=cpu, or see the README's GPU set-up")
 
 
 def native_bf16(device: "torch.device | str" = "cpu", flags: Iterable[str] | None = None) -> bool:

@@ -21,6 +21,7 @@ from adhoc_torchrl.agents.config import DQNConfig
 from adhoc_torchrl.envs.options import MAX_SIZE, MIN_SIZE, TEAM_OPTIONS, WorldConfig
 from adhoc_torchrl.experiment.schedule import TrainConfig
 from adhoc_torchrl.learning.config import LearnerConfig, LibraryConfig
+from adhoc_torchrl.machine import check_device
 from adhoc_torchrl.planning.types import PlannerConfig
 from adhoc_torchrl.seeding import MAX_SEED
 from adhoc_torchrl.settings import Settings, declared, flag, integer, integer_or, number, requirement, text
@@ -62,14 +63,7 @@ class RunConfig(Settings):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if not re.fullmatch(r"cpu|cuda(:\d+)?", self.device):
-            raise ValueError(f"device={self.device} is invalid: choose cpu or cuda[:index]")
-        if self.device.startswith("cuda"):
-            import torch
-
-            if int(self.device.partition(":")[2] or 0) >= (visible := torch.cuda.device_count()):
-                raise ValueError(f"device={self.device} is not available: this torch {torch.__version__} sees {visible} CUDA "
-                                 f"device{'s' if visible != 1 else ''}; use device=cpu, or see the README's GPU set-up")
+        check_device(self.device)
 
 
 SECTIONS: dict[str, type[Settings]] = {f.name: f.default_factory for f in fields(RunConfig) if callable(f.default_factory)}

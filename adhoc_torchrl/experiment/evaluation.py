@@ -1,7 +1,7 @@
 """Evaluation: fixed start states, batched episodes, and t-interval summaries."""
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from typing import Callable
 
 import torch
@@ -94,11 +94,14 @@ class Score:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def of(cls, evaluation: dict) -> "Score":
+        """The score of an evaluation's record (``Experiment.evaluate``'s dict)."""
+        return cls(**{f.name: evaluation[f.name] for f in fields(cls)})
+
     def __str__(self) -> str:
-        return (
-            f"{self.mean:.2f} steps [{self.low:.2f}, {self.high:.2f}] "
-            f"({self.confidence:.0%} CI, {self.episodes} episodes, {self.capped} capped)"
-        )
+        interval = "one episode: no interval" if self.episodes < 2 else f"{self.confidence:.0%} CI [{self.low:.2f}, {self.high:.2f}]"
+        return f"{self.mean:.2f} steps to capture, {interval}, {self.capped}/{self.episodes} capped"
 
 
 def summarize(steps: torch.Tensor, max_steps: int, confidence: float = 0.9) -> Score:

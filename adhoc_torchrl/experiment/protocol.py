@@ -26,7 +26,7 @@ from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.experiment.checkpoint import (
     CHECKPOINT, RUN_FORMAT, evaluated, flat_config, load_run_checkpoint, save_atomic, write_json_atomic,
 )
-from adhoc_torchrl.experiment.evaluation import Unfinished, evaluation_start_states, play_episodes, summarize
+from adhoc_torchrl.experiment.evaluation import Score, Unfinished, evaluation_start_states, play_episodes, summarize
 from adhoc_torchrl.experiment.schedule import schedule, team_at
 from adhoc_torchrl.experiment.signals import reraise_interrupt, sigterm_as_interrupt
 from adhoc_torchrl.learning.precision import resolved_precision
@@ -198,10 +198,10 @@ class Experiment:
         """Whether every checkpoint of the schedule has been evaluated."""
         return evaluated(self.evaluations) == self.schedule
 
-    def run(self, announce: Callable[[dict, bool], None] | None = None) -> dict:
+    def run(self, announce: Callable[[str], None] | None = None) -> dict:
         """Train and evaluate to the end of the schedule, resuming from the run
         directory's checkpoint; a complete run is left as it is. ``announce`` is
-        handed each new evaluation as soon as it is scored, and whether the agent learns."""
+        handed each new evaluation as soon as it is scored, as a line (``describe``)."""
         self.run_dir.mkdir(parents=True, exist_ok=True)
         checkpoint = self.run_dir / CHECKPOINT
         resumed = checkpoint.exists()
@@ -241,7 +241,13 @@ class Experiment:
         bar.update(1)
         bar.set_postfix(steps=int(metrics["train/steps"]))
 
-    def _score_checkpoint(self, after: int, announce: Callable[[dict, bool], None] | None) -> None:
+    def describe(self, evaluation: dict) -> str:
+        """An evaluation in one line: who played with whom on which world, when, and its score."""
+        after, size = evaluation["after_episodes"], self.cfg.world.size
+        when = f"after {after} training episode{'' if after == 1 else 's'}" if self.agent.learns else "(learns nothing)"
+        return f"{self.cfg.agent.name} with {evaluation['team']} on {size}x{size} {when}: {Score.of(evaluation)}"
+
+    def _score_checkpoint(self, after: int, announce: Callable[[str], None] | None) -> None:
         """The evaluation of checkpoint ``after``, recorded, checkpointed and announced.
 
         An agent that learns nothing, with no team schedule, plays the same at every
@@ -252,7 +258,7 @@ class Experiment:
         else:
             self.evaluations.append({**self.evaluate(0 if stands_for_all else after), "after_episodes": after})
             if announce is not None:
-                announce(self.evaluations[-1], self.agent.learns)
+                announce(self.describe(self.evaluations[-1]))
         write_json_atomic(self.run_dir / "results.json", self.results())
         self._checkpoint()
 
@@ -272,7 +278,7 @@ class ResumableTensorboardLogger(TensorboardLogger):
         return SummaryWriter(log_dir=str(Path(self.log_dir) / self.exp_name), purge_step=self.purge_step)
 
 
-def run(cfg: DictConfig, run_dir: Path, progress: bool | None = None, announce: Callable[[dict, bool], None] | None = None,
+def run(cfg: DictConfig, run_dir: Path, progress: bool | None = None, announce: Callable[[str], None] | None = None,
         snapshot_seconds: float = SNAPSHOT_SECONDS) -> dict:
     """The run of ``cfg`` in ``run_dir`` (``Experiment.run``), on ``cfg.threads`` torch threads."""
     torch.set_num_threads(torch_threads(cfg.threads))

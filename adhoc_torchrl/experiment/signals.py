@@ -13,29 +13,18 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM (a cluster's pre-emption): stops the run like Ctrl-C, told apart by its exit code."""
 
 
-_held = {"pressed": False}  # Ctrl-C pressed while held; held = our handler is installed
-
-
-def _note_interrupt(signum, frame) -> None:
-    _held["pressed"] = True
-
-
 def hold_interrupt() -> None:
-    """Hold Ctrl-C until ``release_interrupt``: interrupted mid-import, a library can be left
-    half-loaded and fail later with an error of its own (numpy: an endless recursion), and
-    Hydra's config reader with a traceback. Left alone where Ctrl-C is ignored or held."""
-    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-        _held["pressed"] = False
-        signal.signal(signal.SIGINT, _note_interrupt)
+    """Hold Ctrl-C (block SIGINT) until ``release_interrupt``: interrupted mid-import, a library
+    can be left half-loaded and fail later with an error of its own (numpy: an endless
+    recursion), and Hydra's config reader with a traceback. Threads started meanwhile inherit
+    the hold, so the signal waits for this one; so would a process: release before starting one."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
 
 
 def release_interrupt() -> None:
-    """Give Ctrl-C back its usual effect; one pressed while held stops the program now."""
-    if signal.getsignal(signal.SIGINT) is not _note_interrupt:
-        return
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    if _held["pressed"]:
-        raise KeyboardInterrupt
+    """Give Ctrl-C back its usual effect; one pressed while held is delivered now, and raises
+    ``KeyboardInterrupt`` here."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 def interrupt_behind(error: BaseException) -> KeyboardInterrupt | None:
