@@ -3,12 +3,12 @@
     python train.py agent=handcoded team=greedy world=5
     python train.py -m agent=handcoded,random team=greedy,aware world=5,10,20
 """
+import signal
 import sys
 
 if __name__ == "__main__":
-    from adhoc_torchrl.experiment.signals import hold_interrupt
-
-    hold_interrupt()  # before the command line's imports: an import interrupted half-way leaves a library broken
+    # Ctrl-C held (cli.hold_interrupt) before the command line's imports: one interrupted half-way leaves a library broken
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     from adhoc_torchrl.cli import train
 
     sys.exit(train())

@@ -12,6 +12,7 @@ from __future__ import annotations
 import itertools
 import logging
 import os
+import signal
 import sys
 from contextlib import suppress
 from pathlib import Path
@@ -23,13 +24,24 @@ from hydra.errors import HydraException
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, CheckpointError, run_is_complete
-from adhoc_torchrl.experiment.config import ConfigError, compose_config, quote_group_values, refusal, validate
-from adhoc_torchrl.experiment.signals import Terminated, hold_interrupt, interrupt_behind, release_interrupt
+from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, CheckpointError, Terminated, interrupt_behind, run_is_complete
+from adhoc_torchrl.experiment.config import ConfigError, compose_config, override_key, quote_group_values, refusal, validate
 from adhoc_torchrl.machine import torch_threads
 
 SWEEP = ("-m", "--multirun")
 log = logging.getLogger("train")
+
+
+def hold_interrupt() -> None:
+    """Hold Ctrl-C (block SIGINT) while libraries load: interrupted mid-import, one can be left
+    half-loaded and fail later with an error of its own (numpy: an endless recursion), and Hydra's
+    config reader with a traceback. Threads started meanwhile inherit the hold; so would a process."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+
+
+def release_interrupt() -> None:
+    """Give Ctrl-C back; one pressed while held raises ``KeyboardInterrupt`` here."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 @hydra.main(config_path="pkg://adhoc_torchrl.conf", config_name="config", version_base=None)
@@ -53,11 +65,6 @@ def run_job(cfg: DictConfig) -> None:
     log.info(f"results: {run_dir / 'results.json'}")
 
 
-def key_of(override: str) -> str:
-    """The key an override sets, adds or removes."""
-    return override.split("=", 1)[0].lstrip("+~")
-
-
 def resume_arguments(argv: list[str]) -> list[str]:
     """``resume=<run dir>``: the run's own overrides (from its ``.hydra/overrides.yaml``),
     then the ones given with it, in that directory."""
@@ -69,16 +76,8 @@ def resume_arguments(argv: list[str]) -> list[str]:
     if not saved.is_file():
         raise ConfigError(f"resume={run_dir} is not a run directory: it has no .hydra/overrides.yaml")
     extra = [arg for arg in argv if not arg.startswith("resume=")]
-    keys = {key_of(arg) for arg in extra} | {"hydra.run.dir"}
-    return [*(arg for arg in OmegaConf.load(saved) if key_of(arg) not in keys), *extra, f"hydra.run.dir={run_dir}"]
-
-
-def sweep_jobs(overrides: list[str]) -> list[list[str]]:
-    """The overrides of each job of a sweep: every combination of the sweep overrides'
-    values, in the order Hydra's basic sweeper runs them."""
-    choices = [[f"{o.get_key_element()}={value}" for value in o.sweep_string_iterator()] if o.is_sweep_override() else [o.input_line]
-               for o in OverridesParser.create().parse_overrides(overrides)]
-    return [list(job) for job in itertools.product(*choices)]
+    keys = {override_key(arg) for arg in extra} | {"hydra.run.dir"}
+    return [*(arg for arg in OmegaConf.load(saved) if override_key(arg) not in keys), *extra, f"hydra.run.dir={run_dir}"]
 
 
 def preflight(argv: list[str]) -> str | None:
@@ -88,8 +87,11 @@ def preflight(argv: list[str]) -> str | None:
     flags = [arg for arg in argv if arg.startswith("-")]
     if any(flag not in SWEEP for flag in flags):
         return None
-    overrides = [arg for arg in argv if arg not in SWEEP]
-    for job in sweep_jobs(overrides) if flags else [overrides]:
+    parsed = OverridesParser.create().parse_overrides([arg for arg in argv if arg not in SWEEP])
+    # a sweep's jobs: each combination of its sweep overrides' values, in the order Hydra's basic sweeper runs them
+    values = [[f"{o.get_key_element()}={v}" for v in o.sweep_string_iterator()] if flags and o.is_sweep_override() else [o.input_line]
+              for o in parsed]
+    for job in itertools.product(*values):
         cfg = compose_config(*job, hydra=True)
         run_dir = Path(cfg.hydra.run.dir)
         with open_dict(cfg):

@@ -25,33 +25,34 @@ def _is_finite(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def _range(low: float | None, high: float | None, low_open: bool = False, high_open: bool = False) -> tuple[Callable, str]:
-    """Whether a number lies in the range, and the range in words (" >= 1", " in (0, 1]")."""
+def _range(low: float, high: float | None, low_open: bool = False, high_open: bool = False) -> tuple[Callable, str]:
+    """Whether a number lies in the range (every range has a lower bound), and the range in
+    words (" >= 1", " in (0, 1]")."""
     def inside(value: float) -> bool:
-        return ((low is None or value > low or (value == low and not low_open))
-                and (high is None or value < high or (value == high and not high_open)))
+        above = value > low or (value == low and not low_open)
+        return above and (high is None or value < high or (value == high and not high_open))
 
-    show = {bound: str(int(bound)) if float(bound).is_integer() else str(bound) for bound in (low, high) if bound is not None}
-    if low is not None and high is not None:
-        return inside, f" in {'(' if low_open else '['}{show[low]}, {show[high]}{')' if high_open else ']'}"
-    if low is not None:
-        return inside, f" {'>' if low_open else '>='} {show[low]}"
-    return inside, "" if high is None else f" {'<' if high_open else '<='} {show[high]}"
+    def show(bound: float) -> str:
+        return str(int(bound)) if float(bound).is_integer() else str(bound)
+
+    if high is None:
+        return inside, f" {'>' if low_open else '>='} {show(low)}"
+    return inside, f" in {'(' if low_open else '['}{show(low)}, {show(high)}{')' if high_open else ']'}"
 
 
-def integer(default: int, minimum: int | None = None, maximum: int | None = None, doc: str = "") -> Any:
+def integer(default: int, minimum: int, maximum: int | None = None, doc: str = "") -> Any:
     inside, words = _range(minimum, maximum)
     return _setting(default, lambda v: _is_int(v) and inside(v), f"an integer{words}", doc)
 
 
-def integer_or(default: int | str, words: Sequence[str], minimum: int | None = None, doc: str = "") -> Any:
+def integer_or(default: int | str, words: Sequence[str], minimum: int, doc: str = "") -> Any:
     """An integer, or one of ``words`` (e.g. ``"auto"``)."""
     inside, bounds = _range(minimum, None)
     return _setting(default, lambda v: v in words or (_is_int(v) and inside(v)),
                     f"an integer{bounds}" + "".join(f" or {word}" for word in words), doc)
 
 
-def number(default: float, low: float | None = None, high: float | None = None, *, low_open: bool = False,
+def number(default: float, low: float, high: float | None = None, *, low_open: bool = False,
            high_open: bool = False, doc: str = "") -> Any:
     """A finite number (nan and inf are refused) within the bounds given."""
     inside, words = _range(low, high, low_open, high_open)

@@ -1,19 +1,24 @@
-"""Run checkpoints: atomic writes, and reading one back with one-line errors.
+"""Run checkpoints: atomic writes, reading one back with one-line errors, and the
+interrupts a run stops at, keeping its last one.
 
 A run's ``checkpoint.pt`` holds everything that moves (models, optimisers,
 replay buffer, every random stream, the episode counter) and the resolved
 config it belongs to, so a resumed run finishes with the numbers an
 uninterrupted one gives, and a checkpoint of another config is refused.
+SIGTERM (a cluster's pre-emption) stops a run the way Ctrl-C does; the exit
+code tells them apart (130 for SIGINT, 143 for SIGTERM).
 """
 from __future__ import annotations
 
 import json
 import os
+import signal
+import threading
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, BinaryIO, Callable
+from typing import Any, BinaryIO, Callable, Iterator
 
 from adhoc_torchrl.experiment.schedule import schedule
-from adhoc_torchrl.experiment.signals import reraise_interrupt
 
 CHECKPOINT = "checkpoint.pt"
 RUN_FORMAT = "adhoc_torchrl.run"
@@ -21,6 +26,43 @@ RUN_FORMAT = "adhoc_torchrl.run"
 
 class CheckpointError(RuntimeError):
     """A checkpoint that is unreadable or belongs to another config; the message is one line."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (a cluster's pre-emption): stops the run like Ctrl-C, told apart by its exit code."""
+
+
+@contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """Let SIGTERM stop the run like Ctrl-C does (from the main thread, the only one that may)."""
+
+    def interrupt(signum, frame):
+        raise Terminated
+
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, interrupt) if main else None
+    try:
+        yield
+    finally:
+        if main:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def interrupt_behind(error: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl-C (or SIGTERM) that is ``error`` or lies behind it, if any: code interrupted
+    mid-way can fail in its own clean-up (Hydra's config reader: an unbound local)."""
+    seen: set[int] = set()
+    while error is not None and id(error) not in seen and not isinstance(error, KeyboardInterrupt):
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return error if isinstance(error, KeyboardInterrupt) else None
+
+
+def reraise_interrupt(error: BaseException) -> None:
+    """Raise the interrupt behind ``error``, if any (at a broad ``except``)."""
+    interrupt = interrupt_behind(error)
+    if interrupt is not None:
+        raise interrupt from None
 
 
 def write_atomic(path: Path, write: Callable[[BinaryIO], None]) -> None:

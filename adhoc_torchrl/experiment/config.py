@@ -10,7 +10,6 @@ a value of the wrong type or an unknown key as it composes; each class checks it
 """
 from __future__ import annotations
 
-import re
 from dataclasses import Field, dataclass, field, fields, make_dataclass
 from typing import Any
 
@@ -116,6 +115,11 @@ def register() -> None:
         store.store(group="team", name=f"{team}_settings", node=node(options, "team", team))
 
 
+def override_key(override: str) -> str:
+    """The key an override sets, adds (``+``) or removes (``~``)."""
+    return override.split("=", 1)[0].lstrip("+~")
+
+
 def quote_group_values(overrides: list[str]) -> list[str]:
     """Quote group choices: Hydra reads ``world=20`` as the integer 20, which it refuses
     as a config name, while ``world='20'`` selects ``conf/world/20.yaml``."""
@@ -154,7 +158,7 @@ def refusal(error: Exception, overrides: tuple[str, ...] = ()) -> str:
     from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationError
 
     cause = error.__cause__
-    key = re.sub(r"\[\d+\]$", "", getattr(cause, "full_key", None) or "")  # a list's item: the list
+    key = (getattr(cause, "full_key", None) or "").split("[")[0]  # a list's item: the list
     if isinstance(error, OverrideParseException):
         return f"{error.override} cannot be read: {error.message.splitlines()[0]} (Hydra's override grammar)"
     if isinstance(error, MissingConfigException) and error.options is not None:
@@ -163,7 +167,7 @@ def refusal(error: Exception, overrides: tuple[str, ...] = ()) -> str:
         hint = f" (or world.size=N for any N in [{MIN_SIZE}, {MAX_SIZE}])" if group == "world" else ""
         return f"{group}={name} is not available: choose one of {', '.join(options)}{hint}"
     if isinstance(cause, (ConfigAttributeError, ConfigKeyError)) and key:  # the override names the key, Hydra its first unknown part
-        given = [override.lstrip("+~").partition("=")[0] for override in overrides]
+        given = (override_key(override) for override in overrides)
         return str(not_a_setting(next((k for k in given if f"{k}.".startswith(f"{key}.")), key)))
     if isinstance(cause, ValidationError) and key in setting_fields():
         return f"{key}={cause.value!r} is invalid: {requirement(setting_fields()[key])}"

@@ -24,11 +24,11 @@ from adhoc_torchrl.agents.base import Agent
 from adhoc_torchrl.agents.registry import make_agent
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.experiment.checkpoint import (
-    CHECKPOINT, RUN_FORMAT, evaluated, flat_config, load_run_checkpoint, save_atomic, write_json_atomic,
+    CHECKPOINT, RUN_FORMAT, evaluated, flat_config, load_run_checkpoint, reraise_interrupt, save_atomic, sigterm_as_interrupt,
+    write_json_atomic,
 )
 from adhoc_torchrl.experiment.evaluation import Score, Unfinished, evaluation_start_states, play_episodes, summarize
 from adhoc_torchrl.experiment.schedule import schedule, team_at
-from adhoc_torchrl.experiment.signals import reraise_interrupt, sigterm_as_interrupt
 from adhoc_torchrl.learning.precision import resolved_precision
 from adhoc_torchrl.machine import machine_record, torch_threads
 from adhoc_torchrl.seeding import evaluation_seed, stream_seed

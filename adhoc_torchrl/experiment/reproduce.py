@@ -37,9 +37,8 @@ from pathlib import Path
 from typing import Callable
 
 from adhoc_torchrl.cli import preflight
-from adhoc_torchrl.experiment.checkpoint import CheckpointError
+from adhoc_torchrl.experiment.checkpoint import CheckpointError, Terminated, sigterm_as_interrupt
 from adhoc_torchrl.experiment.config import ConfigError, group_options
-from adhoc_torchrl.experiment.signals import Terminated, sigterm_as_interrupt
 from adhoc_torchrl.machine import available_cores, machine_record
 
 PROG = "python -m adhoc_torchrl.experiment.reproduce"
