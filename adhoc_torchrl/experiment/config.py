@@ -1,12 +1,10 @@
-"""The run's config: typed settings dataclasses in Hydra's ConfigStore, and ``validate``, the
-one check of a composed config.
-
-``RunConfig`` (the top level) and its sections ``eval`` and ``logger`` are here; each other
-section lives beside the code it configures: ``world`` is ``WorldConfig`` (``envs/options.py``),
-``train`` ``TrainConfig`` (``experiment/schedule.py``), ``planner`` ``PlannerConfig``
-(``planning/types.py``), ``learner`` ``LearnerConfig`` (``learning/config.py``); the agents' and
-teams' settings are ``AGENT_SETTINGS`` and ``TEAM_OPTIONS``. All torch-free: a command line is checked before torch loads. Hydra refuses
-a value of the wrong type or an unknown key as it composes; each class checks its ranges.
+"""The run's config: ``RunConfig`` and the agents' and teams' settings as typed nodes in Hydra's
+ConfigStore; ``compose_config`` and ``validate``, the one check of a composed config, each refusal
+one line. Each section lives beside the code it configures (``world`` in ``envs/options.py``,
+``train`` in ``experiment/schedule.py``, ``planner`` in ``planning/types.py``, ``learner`` in
+``learning/config.py``); ``eval`` and ``logger`` are here, as their code loads torch. Torch-free:
+a command line is checked before torch loads. Hydra refuses a value of the wrong type as it
+composes; each class checks its ranges.
 """
 from __future__ import annotations
 
