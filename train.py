@@ -7,8 +7,8 @@ import signal
 import sys
 
 if __name__ == "__main__":
-    # Ctrl-C held (cli.hold_interrupt) before the command line's imports: one interrupted half-way leaves a library broken
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    if hasattr(signal, "pthread_sigmask"):  # Ctrl-C held (cli.hold_interrupt) before the imports: one cut short breaks a library
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     from adhoc_torchrl.cli import train
 
     sys.exit(train())

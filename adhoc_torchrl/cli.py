@@ -35,13 +35,16 @@ log = logging.getLogger("train")
 def hold_interrupt() -> None:
     """Hold Ctrl-C (block SIGINT) while libraries load: interrupted mid-import, one can be left
     half-loaded and fail later with an error of its own (numpy: an endless recursion), and Hydra's
-    config reader with a traceback. Threads started meanwhile inherit the hold; so would a process."""
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    config reader with a traceback. Threads started meanwhile inherit the hold; so would a process.
+    POSIX only: elsewhere (Windows) Ctrl-C is not held."""
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
 
 
 def release_interrupt() -> None:
     """Give Ctrl-C back; one pressed while held raises ``KeyboardInterrupt`` here."""
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 @hydra.main(config_path="pkg://adhoc_torchrl.conf", config_name="config", version_base=None)
