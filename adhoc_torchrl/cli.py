@@ -9,34 +9,42 @@ torch loads; ``train`` turns each known error or interrupt into one line and an 
 """
 from __future__ import annotations
 
+import itertools
 import logging
 import os
+import signal
 import sys
 from contextlib import suppress
 from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, CheckpointError, run_is_complete
-from adhoc_torchrl.experiment.config import ConfigError, compose_config, quote_group_values, refusal, torch_threads, validate
-from adhoc_torchrl.experiment.signals import Terminated, hold_interrupt, interrupt_behind, release_interrupt
+from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, CheckpointError, Terminated, interrupt_behind, run_is_complete
+from adhoc_torchrl.experiment.config import ConfigError, compose_config, override_key, quote_group_values, refusal, validate
+from adhoc_torchrl.machine import torch_threads
 
 SWEEP = ("-m", "--multirun")
 log = logging.getLogger("train")
 
 
-def describe(cfg: DictConfig, evaluation: dict, learns: bool) -> str:
-    """One evaluation as a line: the score, its interval, the capped count."""
-    after = evaluation["after_episodes"]
-    when = f"after {after} training episode{'' if after == 1 else 's'}" if learns else "(learns nothing)"
-    interval = ("one episode: no interval" if evaluation["episodes"] < 2 else
-                f"{evaluation['confidence']:.0%} CI [{evaluation['low']:.2f}, {evaluation['high']:.2f}]")
-    return (f"{cfg.agent.name} with {evaluation.get('team', cfg.team.name)} on {cfg.world.size}x{cfg.world.size} {when}: "
-            f"{evaluation['mean']:.2f} steps to capture, {interval}, {evaluation['capped']}/{evaluation['episodes']} capped")
+def hold_interrupt() -> None:
+    """Hold Ctrl-C (block SIGINT) while libraries load: interrupted mid-import, one can be left
+    half-loaded and fail later with an error of its own (numpy: an endless recursion), and Hydra's
+    config reader with a traceback. Threads started meanwhile inherit the hold; so would a process.
+    POSIX only: elsewhere (Windows) Ctrl-C is not held."""
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+
+
+def release_interrupt() -> None:
+    """Give Ctrl-C back; one pressed while held raises ``KeyboardInterrupt`` here."""
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 @hydra.main(config_path="pkg://adhoc_torchrl.conf", config_name="config", version_base=None)
@@ -53,8 +61,7 @@ def run_job(cfg: DictConfig) -> None:
             log.info(f"the run in {run_dir} is complete: nothing to do")
             return
         log.info(f"run directory: {run_dir}; torch threads: {torch_threads(cfg.threads)} (threads={cfg.threads})")
-        run(cfg, run_dir, progress=hydra_cfg.mode == RunMode.RUN and sys.stderr.isatty(),
-            announce=lambda evaluation, learns: log.info(describe(cfg, evaluation, learns)))
+        run(cfg, run_dir, progress=hydra_cfg.mode == RunMode.RUN and sys.stderr.isatty(), announce=log.info)
     except KeyboardInterrupt as interrupt:
         interrupt.run_dir = run_dir  # where ``train`` says to resume
         raise
@@ -72,28 +79,28 @@ def resume_arguments(argv: list[str]) -> list[str]:
     if not saved.is_file():
         raise ConfigError(f"resume={run_dir} is not a run directory: it has no .hydra/overrides.yaml")
     extra = [arg for arg in argv if not arg.startswith("resume=")]
-    keys = {arg.split("=", 1)[0].lstrip("+~") for arg in extra} | {"hydra.run.dir"}
-    return [*(arg for arg in OmegaConf.load(saved) if arg.split("=", 1)[0].lstrip("+~") not in keys), *extra, f"hydra.run.dir={run_dir}"]
+    keys = {override_key(arg) for arg in extra} | {"hydra.run.dir"}
+    return [*(arg for arg in OmegaConf.load(saved) if override_key(arg) not in keys), *extra, f"hydra.run.dir={run_dir}"]
 
 
 def preflight(argv: list[str]) -> str | None:
     """Compose and validate every job of the command line (each point of a sweep) and, for a
     single run, look in its directory; returns the line to stop with where that run is complete.
     A flag other than -m (--help, --cfg, ...) is Hydra's to answer."""
-    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
-    sweep = [arg for arg in argv if arg.startswith("-")]
-    if any(flag not in SWEEP for flag in sweep):
+    flags = [arg for arg in argv if arg.startswith("-")]
+    if any(flag not in SWEEP for flag in flags):
         return None
-    overrides = [arg for arg in argv if arg not in SWEEP]
-    for job in BasicSweeper.split_arguments(OverridesParser.create().parse_overrides(overrides), None)[0] if sweep else [overrides]:
+    parsed = OverridesParser.create().parse_overrides([arg for arg in argv if arg not in SWEEP])
+    # a sweep's jobs: each combination of its sweep overrides' values, in the order Hydra's basic sweeper runs them
+    values = [[f"{o.get_key_element()}={v}" for v in o.sweep_string_iterator()] if flags and o.is_sweep_override() else [o.input_line]
+              for o in parsed]
+    for job in itertools.product(*values):
         cfg = compose_config(*job, hydra=True)
         run_dir = Path(cfg.hydra.run.dir)
         with open_dict(cfg):
             del cfg["hydra"]
         validate(cfg)
-        if not sweep and run_is_complete(cfg, run_dir):
+        if not flags and run_is_complete(cfg, run_dir):
             return f"the run in {run_dir} is complete: nothing to do"
     return None
 
