@@ -13,6 +13,10 @@ everything but the parts they learn:
 The reward is the task's: -1 for a step that does not capture, 0 for the one
 that does. With learned dynamics "captured" is the world model's own
 prediction, so the ``mcts`` agent never reads the true rules or reward.
+
+The learned parts run compiled where they can (``fused_step``: on CPU tensors,
+where numba is installed), with the same outputs as the models' torch methods,
+which serve on other devices and as the reference (``fused=False``).
 """
 from __future__ import annotations
 
@@ -24,6 +28,7 @@ import torch
 from adhoc_torchrl.envs.teams import TeamPolicy
 from adhoc_torchrl.envs.torus import NUM_MOVES
 from adhoc_torchrl.envs.rules import check_size, transition
+from adhoc_torchrl.planning.fused_step import fused_dynamics, fused_teammates
 
 TeammateSampler = Callable[[torch.Tensor, "torch.Generator | None"], torch.Tensor]
 Dynamics = Callable[[torch.Tensor, torch.Tensor, "torch.Generator | None"], tuple[torch.Tensor, torch.Tensor]]
@@ -78,12 +83,19 @@ def plastic_simulator(team: TeamPolicy, size: int, prey_can_stay: bool = True) -
     return PursuitSimulator(true_teammates(team, size), true_dynamics(size, prey_can_stay))
 
 
-def plastic_nn_simulator(teammate_model, size: int, prey_can_stay: bool = True) -> PursuitSimulator:
-    """PLASTIC-Model(NN): true dynamics, teammates sampled from a learned ``TeammateModel``."""
-    return PursuitSimulator(teammate_model.sample_actions, true_dynamics(size, prey_can_stay))
+def plastic_nn_simulator(
+    teammate_model, size: int, prey_can_stay: bool = True, fused: bool = True
+) -> PursuitSimulator:
+    """PLASTIC-Model(NN): true dynamics, teammates sampled from a learned ``TeammateModel``
+    (compiled where ``fused`` and possible, else its ``sample_actions``)."""
+    teammates = fused_teammates(teammate_model) if fused else teammate_model.sample_actions
+    return PursuitSimulator(teammates, true_dynamics(size, prey_can_stay))
 
 
-def learned_simulator(world_model, teammate_model) -> PursuitSimulator:
+def learned_simulator(world_model, teammate_model, fused: bool = True) -> PursuitSimulator:
     """The thesis's agent: a learned ``WorldModel`` (or ``CategoricalWorldModel``) and
-    ``TeammateModel``; nothing of the true rules or reward."""
-    return PursuitSimulator(teammate_model.sample_actions, world_model.sample_next)
+    ``TeammateModel``; nothing of the true rules or reward. ``fused``: their compiled
+    step where possible; else their torch methods ``sample_actions`` and ``sample_next``."""
+    if not fused:
+        return PursuitSimulator(teammate_model.sample_actions, world_model.sample_next)
+    return PursuitSimulator(fused_teammates(teammate_model), fused_dynamics(world_model))
