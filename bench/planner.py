@@ -11,10 +11,15 @@ teammate model, trained for 10 epochs on 200 random-play episodes of up to
 - ``b100/1``: 100 states in one search, one tree each, amortised per decision;
 - ``b100``: 100 states as ``MCTSPolicy`` searches them (``parallel_batch // 100``
   trees each), amortised, the fastest of 3 searches (the figure set against the floor);
-- the learned simulator twice: ``learned fp32`` (the networks as trained,
-  ``planner.precision=fp32``) and ``learned bf16``
-  (the planner's bfloat16 copies, ``planner.precision=bf16``), same models,
-  same states;
+- the learned simulator (``--world-model``: categorical by default, or mse) as
+  ``learned fp32 torch`` (the networks as trained, ``planner.precision=fp32``, every
+  step in torch ops: the reference and the GPU path), ``learned fp32 fused`` (the
+  same with the compiled step of ``planning/fused_step.py``, the CPU default) and,
+  where this CPU computes bf16 natively, ``learned bf16 fused`` (the planner's
+  bfloat16 copies, ``planner.precision=bf16``); same models, same states;
+- the fused step's first call, in a fresh process with an empty numba cache
+  (what compiling costs once per machine and version) and in this one (a load
+  from the cache), timed apart from every row;
 - ``floor``: the simulated steps of the ``b100`` search, timed at the most
   efficient batch size as the learned models' fp32 forward passes alone
   (teammate, world and capture networks with their input features, no
@@ -28,6 +33,10 @@ teammate model, trained for 10 epochs on 200 random-play episodes of up to
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
+import tempfile
 import time
 
 import torch
@@ -36,10 +45,12 @@ from adhoc_torchrl.envs.rules import sample_start_positions, transition
 from adhoc_torchrl.envs.teams import greedy
 from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
 from adhoc_torchrl.learning.precision import planner_models
-from adhoc_torchrl.machine import machine_line
+from adhoc_torchrl.machine import machine_line, native_bf16
 from adhoc_torchrl.planning.policy import MCTSPolicy, PlannerConfig
 from adhoc_torchrl.planning.search import uct_search
 from adhoc_torchrl.planning.simulators import learned_simulator, plastic_simulator
+from adhoc_torchrl.learning.teammate_model import TeammateModel
+from adhoc_torchrl.learning.world_models import make_world_model
 from adhoc_torchrl.planning.types import SearchConfig
 from adhoc_torchrl.testing.play import random_play
 from adhoc_torchrl.testing.sequential_uct import sequential_uct
@@ -101,16 +112,38 @@ def per_state_floor(simulator, size: int, models=None, batches=(256, 1024, 4096,
     return best
 
 
-def learned(size: int):
-    """The ``mcts`` agent's simulator in fp32 and in bf16, its models fitted (10 epochs
-    over 200 random-play episodes of up to 100 steps, about the protocol's data) so that
-    their capture head fires and their outcomes spread like a trained agent's, not like
-    noise."""
-    learner = OnlineLearner(size, LearnerConfig(world_model="categorical", epochs=10), seed=0)
+def learned(size: int, world_model: str):
+    """The ``mcts`` agent's simulator: fp32 through torch ops and fused, and bf16 fused
+    where bf16 is native here; its models fitted (10 epochs over 200 random-play episodes
+    of up to 100 steps, about the protocol's data) so that their capture head fires and
+    their outcomes spread like a trained agent's, not like noise."""
+    learner = OnlineLearner(size, LearnerConfig(world_model=world_model, epochs=10), seed=0)
     learner.observe(random_play("greedy", size, episodes=200, seed=0, max_steps=100))
     models = (learner.world_model, learner.teammate_model)
-    return [(f"learned {precision}", learned_simulator(*planner_models(precision, *models)), models)
-            for precision in ("fp32", "bf16")]
+    rows = [("learned fp32 torch", learned_simulator(*models, fused=False), models),
+            ("learned fp32 fused", learned_simulator(*models), models)]
+    if native_bf16("cpu"):
+        rows.append(("learned bf16 fused", learned_simulator(*planner_models("bf16", *models)), models))
+    return rows
+
+
+def first_step_seconds(world_model: str) -> float:
+    """Seconds of the fused learned simulator's first step (8 states, N = 5): its
+    kernels compiled, or loaded from numba's cache where this process finds them."""
+    simulator = learned_simulator(make_world_model(world_model, 5), TeammateModel(5))
+    states = greedy_play_states(8, 5, 0)
+    start = time.perf_counter()
+    simulator.step(states, torch.zeros(8, dtype=torch.long), torch.Generator().manual_seed(0))
+    return time.perf_counter() - start
+
+
+def cold_first_step_seconds(world_model: str) -> float:
+    """``first_step_seconds`` in a fresh process with an empty numba cache: the compile."""
+    code = f"from bench.planner import first_step_seconds; print(first_step_seconds({world_model!r}))"
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache, "PYTHONPATH": os.pathsep.join(sys.path)}
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    return float(out.stdout.split()[-1])
 
 
 def bench(name: str, simulator, models, size: int, states: torch.Tensor, config: SearchConfig, args) -> dict:
@@ -154,13 +187,17 @@ def main() -> None:
     parser.add_argument("--oracle-states", type=int, default=6, help="states the sequential oracle times (0: skip it)")
     parser.add_argument("--b1-states", type=int, default=10, help="states timed one at a time")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (training runs use 1)")
+    parser.add_argument("--world-model", choices=("categorical", "mse"), default="categorical",
+                        help="the learned simulator's world model (learner.world_model)")
     args = parser.parse_args()
     print(machine_line(), flush=True)
     torch.set_num_threads(args.threads)
     sizes = args.sizes or ([5, 10] if args.quick else [5, 10, 20])
     config = PlannerConfig(playouts=args.playouts or (100 if args.quick else 1000), depth=args.depth)
     print(f"{config}, torch threads {torch.get_num_threads()}; times in ms per decision", flush=True)
-    print("true: the rules and the greedy team; learned: a categorical world model and a teammate model "
+    print(f"fused first step: {cold_first_step_seconds(args.world_model):.2f} s compiling (fresh process, "
+          f"empty numba cache), {first_step_seconds(args.world_model):.3f} s in this process (numba's on-disk cache)", flush=True)
+    print(f"true: the rules and the greedy team; learned: a {args.world_model} world model and a teammate model "
           "(10 epochs on 200 random-play episodes). b1 searches one state as many shallow trees "
           f"(MCTSPolicy's root parallelism: {MCTSPolicy(None, config).trees_for(1)} "
           "trees sharing the playouts); b100 as parallel_batch // 100 trees per state", flush=True)
@@ -169,7 +206,8 @@ def main() -> None:
     for size in sizes:
         states = greedy_play_states(100, size, seed=size)
         timed = {}
-        for name, simulator, models in [("true", plastic_simulator(greedy, size), None), *learned(size)]:
+        for name, simulator, models in [("true", plastic_simulator(greedy, size), None),
+                                        *learned(size, args.world_model)]:
             row = bench(name, simulator, models, size, states, config, args)
             timed[name] = row
             if header is None:
@@ -178,11 +216,16 @@ def main() -> None:
             ratios = [row["oracle"] / row["b100"], row["b100"] / row["floor"]]
             cells = [f"{v:.1f}" if isinstance(v, float) else str(v) for v in list(row.values()) + ratios]
             print(" | ".join(cells), flush=True)
-        summary.append((size, timed["learned bf16"]["b100"] / timed["learned bf16"]["floor"],
-                        timed["learned fp32"]["b100"] / timed["learned bf16"]["b100"]))
-    for size, to_floor, speedup in summary:
-        print(f"N = {size}: learned bf16 b100 / fp32 floor = {to_floor:.2f}; "
-              f"learned fp32 b100 / bf16 b100 = {speedup:.2f}x", flush=True)
+        summary.append((size, timed))
+    for size, timed in summary:
+        torch_path, fused = timed["learned fp32 torch"], timed["learned fp32 fused"]
+        line = (f"N = {size}: learned fp32 b100 / floor = {torch_path['b100'] / torch_path['floor']:.2f} torch, "
+                f"{fused['b100'] / fused['floor']:.2f} fused; fused speed-up b1 {torch_path['b1'] / fused['b1']:.2f}x, "
+                f"b100 {torch_path['b100'] / fused['b100']:.2f}x")
+        if "learned bf16 fused" in timed:
+            low = timed["learned bf16 fused"]
+            line += f"; learned bf16 fused b100 / fp32 floor = {low['b100'] / low['floor']:.2f}"
+        print(line, flush=True)
 
 
 if __name__ == "__main__":
