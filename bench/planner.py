@@ -88,18 +88,20 @@ def seconds(fn, repeat: int = 1) -> float:
     for _ in range(repeat):
         start = time.perf_counter()
         fn()
+        if torch.cuda.is_initialized():  # a GPU's work is timed to its end, not to its launch
+            torch.cuda.synchronize()
         best = min(best, time.perf_counter() - start)
     return best
 
 
-def per_state_floor(simulator, size: int, models=None, batches=(256, 1024, 4096, 16384)) -> float:
+def per_state_floor(simulator, size: int, device: torch.device, models=None, batches=(256, 1024, 4096, 16384)) -> float:
     """Seconds per simulated state at the most efficient batch size: the forward
     passes of ``models`` (world, teammate) where given, else the simulator's step."""
-    g = torch.Generator().manual_seed(0)
+    g = torch.Generator(device).manual_seed(0)
     best = float("inf")
     for batch in batches:
-        states = greedy_play_states(batch, size, 1)
-        joint = torch.randint(simulator.num_actions, (batch, 4), generator=g)
+        states = greedy_play_states(batch, size, 1).to(device)
+        joint = torch.randint(simulator.num_actions, (batch, 4), generator=g, device=device)
         if models is None:
             step = lambda: simulator.step(states, joint[:, 0], g)  # noqa: E731
         else:
@@ -112,18 +114,24 @@ def per_state_floor(simulator, size: int, models=None, batches=(256, 1024, 4096,
     return best
 
 
-def learned(size: int, world_model: str):
-    """The ``mcts`` agent's simulator: fp32 through torch ops and fused, and bf16 fused
-    where bf16 is native here; its models fitted (10 epochs over 200 random-play episodes
-    of up to 100 steps, about the protocol's data) so that their capture head fires and
-    their outcomes spread like a trained agent's, not like noise."""
+def learned(size: int, world_model: str, device: torch.device):
+    """The ``mcts`` agent's simulator on ``device``: on the CPU fp32 through torch ops and
+    fused, and bf16 fused where bf16 is native; on a GPU (where the step is torch's) fp32,
+    and bf16 where native. Its models are fitted on the CPU (10 epochs over 200 random-play
+    episodes of up to 100 steps, about the protocol's data) so that their capture head fires
+    and their outcomes spread like a trained agent's, not like noise."""
     learner = OnlineLearner(size, LearnerConfig(world_model=world_model, epochs=10), seed=0)
     learner.observe(random_play("greedy", size, episodes=200, seed=0, max_steps=100))
-    models = (learner.world_model, learner.teammate_model)
-    rows = [("learned fp32 torch", learned_simulator(*models, fused=False), models),
-            ("learned fp32 fused", learned_simulator(*models), models)]
-    if native_bf16("cpu"):
-        rows.append(("learned bf16 fused", learned_simulator(*planner_models("bf16", *models)), models))
+    models = (learner.world_model.to(device), learner.teammate_model.to(device))
+    if device.type != "cpu":
+        rows = [("learned fp32", learned_simulator(*models), models)]
+        low = "learned bf16"
+    else:
+        rows = [("learned fp32 torch", learned_simulator(*models, fused=False), models),
+                ("learned fp32 fused", learned_simulator(*models), models)]
+        low = "learned bf16 fused"
+    if native_bf16(device):
+        rows.append((low, learned_simulator(*planner_models("bf16", *models)), models))
     return rows
 
 
@@ -150,7 +158,7 @@ def bench(name: str, simulator, models, size: int, states: torch.Tensor, config:
     batch = states.shape[0]
     policy = MCTSPolicy(simulator, config)
     trees_b100, trees_b1 = policy.trees_for(batch), policy.trees_for(1)
-    g = lambda seed: torch.Generator().manual_seed(seed)  # noqa: E731
+    g = lambda seed: torch.Generator(states.device).manual_seed(seed)  # noqa: E731
     row = dict(N=size, sim=name)
 
     og = g(9)
@@ -167,7 +175,7 @@ def bench(name: str, simulator, models, size: int, states: torch.Tensor, config:
     counted = Counted(simulator)
     policy_result = uct_search(counted, states, config, g(2), trees=trees_b100)  # also counts its steps
     row["b100"] = 1e3 * seconds(lambda: uct_search(simulator, states, config, g(2), trees=trees_b100), repeat=3) / batch
-    row["floor"] = 1e3 * counted.steps * per_state_floor(simulator, size, models) / batch
+    row["floor"] = 1e3 * counted.steps * per_state_floor(simulator, size, states.device, models) / batch
 
     reference = uct_search(simulator, states, config, g(4)).action
     b1_config = uct_search(simulator, states, config, g(5), trees=trees_b1).action
@@ -189,14 +197,18 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch threads (training runs use 1)")
     parser.add_argument("--world-model", choices=("categorical", "mse"), default="categorical",
                         help="the learned simulator's world model (learner.world_model)")
+    parser.add_argument("--device", default="cpu", help="cpu or cuda[:index]: where the searches run")
     args = parser.parse_args()
-    print(machine_line(), flush=True)
+    device = torch.device(args.device)
+    print(machine_line(device), flush=True)
     torch.set_num_threads(args.threads)
     sizes = args.sizes or ([5, 10] if args.quick else [5, 10, 20])
     config = PlannerConfig(playouts=args.playouts or (100 if args.quick else 1000), depth=args.depth)
     print(f"{config}, torch threads {torch.get_num_threads()}; times in ms per decision", flush=True)
-    print(f"fused first step: {cold_first_step_seconds(args.world_model):.2f} s compiling (fresh process, "
-          f"empty numba cache), {first_step_seconds(args.world_model):.3f} s in this process (numba's on-disk cache)", flush=True)
+    if device.type == "cpu":
+        print(f"fused first step: {cold_first_step_seconds(args.world_model):.2f} s compiling (fresh process, "
+              f"empty numba cache), {first_step_seconds(args.world_model):.3f} s in this process (numba's on-disk cache)",
+              flush=True)
     print(f"true: the rules and the greedy team; learned: a {args.world_model} world model and a teammate model "
           "(10 epochs on 200 random-play episodes). b1 searches one state as many shallow trees "
           f"(MCTSPolicy's root parallelism: {MCTSPolicy(None, config).trees_for(1)} "
@@ -204,10 +216,10 @@ def main() -> None:
 
     header, summary = None, []
     for size in sizes:
-        states = greedy_play_states(100, size, seed=size)
+        states = greedy_play_states(100, size, seed=size).to(device)
         timed = {}
         for name, simulator, models in [("true", plastic_simulator(greedy, size), None),
-                                        *learned(size, args.world_model)]:
+                                        *learned(size, args.world_model, device)]:
             row = bench(name, simulator, models, size, states, config, args)
             timed[name] = row
             if header is None:
@@ -218,13 +230,12 @@ def main() -> None:
             print(" | ".join(cells), flush=True)
         summary.append((size, timed))
     for size, timed in summary:
-        torch_path, fused = timed["learned fp32 torch"], timed["learned fp32 fused"]
-        line = (f"N = {size}: learned fp32 b100 / floor = {torch_path['b100'] / torch_path['floor']:.2f} torch, "
-                f"{fused['b100'] / fused['floor']:.2f} fused; fused speed-up b1 {torch_path['b1'] / fused['b1']:.2f}x, "
-                f"b100 {torch_path['b100'] / fused['b100']:.2f}x")
-        if "learned bf16 fused" in timed:
-            low = timed["learned bf16 fused"]
-            line += f"; learned bf16 fused b100 / fp32 floor = {low['b100'] / low['floor']:.2f}"
+        learned_rows = {name: row for name, row in timed.items() if name.startswith("learned")}
+        line = f"N = {size}: " + ", ".join(f"{name} b100 / fp32 floor = {row['b100'] / row['floor']:.2f}"
+                                            for name, row in learned_rows.items())
+        if "learned fp32 fused" in timed:
+            torch_path, fused = timed["learned fp32 torch"], timed["learned fp32 fused"]
+            line += f"; fused speed-up b1 {torch_path['b1'] / fused['b1']:.2f}x, b100 {torch_path['b100'] / fused['b100']:.2f}x"
         print(line, flush=True)
 
 
