@@ -26,8 +26,9 @@ hydra:
 
       Agents:  mcts (UCT over learned world and teammate models, the thesis's agent), plastic (UCT
                over the true rules and team), plastic_nn (true rules, learned teammate model),
-               mcts_library (mcts with a library of learned teammate models, one per team met),
-               dqn (TorchRL's DQN), handcoded (the team's own rule: the all-hand-coded team), random
+               mcts_true_team (learned world model, the true team), mcts_library (mcts with a
+               library of learned teammate models, one per team met), dqn (TorchRL's DQN),
+               handcoded (the team's own rule: the all-hand-coded team), random
       Teams:   greedy, aware, probabilistic, greedy_probabilistic, mixed (team.members=[A,B,C]: one rule
                per teammate); options team.epsilon (any team), team.cell_order, team.held_destination,
                team.path (aware)

@@ -1,4 +1,5 @@
-"""No leak: the ``mcts`` agent plans over its learned models only.
+"""No leak: the ``mcts`` agent plans over its learned models only, and
+``mcts_true_team`` over its learned world model and the true team.
 
 While a planner search runs, the true rules (the transition, the capture test,
 the move resolution) and the hand-coded team policies must not be called. The
@@ -9,7 +10,8 @@ Every module of the package that holds one of those functions under some name
 (``from ... import transition``) gets the guarded version, as does the team
 registry that ``make_team`` draws from; ``plastic`` and ``plastic_nn``, which
 plan over the true rules by design, are the positive controls: the same guard
-must fire for them, or it proves nothing.
+must fire for them, or it proves nothing. ``mcts_true_team`` is told the team, so
+the team's calls inside its searches are counted there, and must be there.
 """
 from __future__ import annotations
 
@@ -148,6 +150,19 @@ def test_the_library_agent_never_reads_the_true_rules_or_team(guard, tmp_path):
     assert not guard.inside, dict(guard.inside)
     assert guard.searches > 0 and guard.outside["aware"] > 0
     assert results["team"] == "greedy_then_aware"
+
+
+@pytest.mark.parametrize("world_model, rollout", [("mse", "team"), pytest.param("categorical", "random", marks=pytest.mark.slow)])
+def test_the_true_team_agent_reads_the_team_of_the_moment_but_never_the_true_rules(guard, tmp_path, world_model, rollout):
+    guard.raising = False  # its searches call the team's rule by design; they are counted instead
+    results = play(tmp_path, "agent=mcts_true_team", f"learner.world_model={world_model}", f"planner.rollout={rollout}",
+                   "train.team_schedule=[[greedy,1],[aware,1]]")
+    assert results["trained_episodes"] == 2 and results["team"] == "greedy_then_aware"
+    assert not {name: n for name, n in guard.inside.items() if name in TRUE_RULES}, dict(guard.inside)
+    # Not vacuous: it searched with each team while that team played, and the env
+    # stepped the real world through the guarded rules meanwhile.
+    assert guard.inside["greedy"] > 0 and guard.inside["aware"] > 0
+    assert guard.outside["transition"] > 0 and guard.outside["captured_ids"] > 0
 
 
 @pytest.mark.parametrize("team", ["greedy", "aware"])

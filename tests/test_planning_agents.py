@@ -1,12 +1,14 @@
 import pytest
+import torch
 
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
+from adhoc_torchrl.envs.registry import make_team
 from adhoc_torchrl.agents.registry import make_agent
 from adhoc_torchrl.planning.policy import MCTSPolicy
 from adhoc_torchrl.experiment.config import compose_config
 
 
-@pytest.mark.parametrize("name, learns", [("plastic", False), ("plastic_nn", True), ("mcts", True)])
+@pytest.mark.parametrize("name, learns", [("plastic", False), ("plastic_nn", True), ("mcts", True), ("mcts_true_team", True)])
 def test_planning_agents_build_from_their_configs(name, learns):
     cfg = compose_config(f"agent={name}", "planner.playouts=8")
     env = AdHocEnv("greedy", size=5, batch_size=2, seed=0, max_steps=4)
@@ -14,3 +16,14 @@ def test_planning_agents_build_from_their_configs(name, learns):
     assert isinstance(agent.policy, MCTSPolicy) and agent.learns == learns
     rollout = env.rollout(4, agent.policy, break_when_any_done=False)
     assert rollout["root_visits"].sum(-1).eq(8).all()
+
+
+@pytest.mark.parametrize("name", ["plastic", "mcts_true_team"])
+def test_agents_told_the_team_plan_with_the_team_of_the_moment(name):
+    env = AdHocEnv("greedy", size=5, batch_size=64, seed=0, max_steps=4)
+    simulator = make_agent(compose_config(f"agent={name}", "planner.playouts=8"), env).policy.simulator
+    positions = env.reset()["positions"]
+    aware = make_team("aware")
+    assert not torch.equal(aware(positions, 5)[:, 1:], make_team("greedy")(positions, 5)[:, 1:])  # the switch shows
+    env.set_team(aware)  # a team switch, after the agent was built
+    assert torch.equal(simulator.teammates(positions, torch.Generator().manual_seed(1)), aware(positions, 5)[:, 1:])

@@ -47,7 +47,7 @@ def event_tags(run_dir):
     return tags
 
 
-@pytest.mark.parametrize("agent", ["handcoded", "random", "plastic", "mcts",
+@pytest.mark.parametrize("agent", ["handcoded", "random", "plastic", "mcts", "mcts_true_team",
                                    *(pytest.param(a, marks=pytest.mark.slow) for a in ("plastic_nn", "mcts_library"))])
 def test_end_to_end_run_directory(agent, tmp_path):
     results = run(compose_config(f"agent={agent}", *FAST), tmp_path, progress=False)
@@ -58,14 +58,18 @@ def test_end_to_end_run_directory(agent, tmp_path):
     assert {"eval/mean", "eval/low", "eval/high", "eval/capped", "time/eval_seconds"} <= tags
     if results["learns"]:
         assert results["trained_episodes"] == 3
-        assert {"train/steps", "time/episode_seconds", "loss/teammate", "loss/capture", "heldout/teammate/accuracy"} <= tags
+        assert {"train/steps", "time/episode_seconds", "loss/capture", "heldout/world/prey_exact"} <= tags
+        # the agent told the true team learns no teammate model, so it scores none
+        learned_teammates = {"loss/teammate", "heldout/teammate/accuracy"}
+        assert learned_teammates.isdisjoint(tags) if agent == "mcts_true_team" else learned_teammates <= tags
     if agent == "mcts_library":
         assert {"library/models", "library/belief_0", "library/current", "library/spawned", "library/explained"} <= tags
 
 
 @pytest.mark.slow
-def test_interrupted_run_resumes_to_the_same_numbers(tmp_path, monkeypatch):
-    overrides = ("agent=mcts", *FAST, "train.evaluate_after=[2,4]")
+@pytest.mark.parametrize("agent", ["mcts", "mcts_true_team"])
+def test_interrupted_run_resumes_to_the_same_numbers(agent, tmp_path, monkeypatch):
+    overrides = (f"agent={agent}", *FAST, "train.evaluate_after=[2,4]")
     straight = run(compose_config(*overrides), tmp_path / "straight", progress=False)
 
     calls = {"n": 0}
@@ -120,7 +124,7 @@ def test_a_switched_run_resumes_with_the_team_of_its_episode(tmp_path, monkeypat
     assert [e["steps"] for e in resumed["evaluations"]] == [e["steps"] for e in straight["evaluations"]]
 
 
-@pytest.mark.parametrize("agent", ["random", "handcoded", "plastic", "plastic_nn", "mcts", "mcts_library", "dqn"])
+@pytest.mark.parametrize("agent", ["random", "handcoded", "plastic", "plastic_nn", "mcts", "mcts_true_team", "mcts_library", "dqn"])
 def test_every_agent_is_an_agent_and_building_a_run_leaves_torch_as_it_was(agent, tmp_path):
     from adhoc_torchrl.agents.base import Agent
 

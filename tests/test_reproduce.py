@@ -25,7 +25,7 @@ QUICK = ["--agents", "mcts", "handcoded", "random", "--sizes", "5", "--teams", "
     (["--jobs", "0"], "--jobs=0 is invalid: must be an integer >= 1"),
     (["--jobs", "two"], "--jobs=two is invalid: must be an integer >= 1"),
     (["--agents", "mcts", "nope"], "--agents nope is not available: choose one of dqn, handcoded, mcts, mcts_library, "
-                                   "plastic, plastic_nn, random"),
+                                   "mcts_true_team, plastic, plastic_nn, random"),
     (["--sizes", "7"], "--sizes 7 is not available: choose one of 5, 10, 20"),
     (["--teams", "nobody"], "--teams nobody is not available: choose one of"),
     (["--every", "0"], "--every=0 is invalid: must be a number > 0"),

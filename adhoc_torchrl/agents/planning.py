@@ -1,7 +1,8 @@
 """The planning agents: UCT over the true rules and team (``plastic``), over the true
-rules and a learned teammate model (``plastic_nn``), over learned world and
-teammate models (``mcts``, the thesis's agent), or over a learned world model and a
-library of learned teammate models (``mcts_library``)."""
+rules and a learned teammate model (``plastic_nn``), over a learned world model and
+the true team (``mcts_true_team``), over learned world and teammate models
+(``mcts``, the thesis's agent), or over a learned world model and a library of
+learned teammate models (``mcts_library``)."""
 from __future__ import annotations
 
 import logging
@@ -13,6 +14,7 @@ from tensordict.nn import TensorDictModuleBase
 
 from adhoc_torchrl.agents.base import AdHocAgent
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
+from adhoc_torchrl.envs.teams import TeamPolicy
 from adhoc_torchrl.learning.buffer import rollout_transitions
 from adhoc_torchrl.learning.config import LearnerConfig, LibraryConfig
 from adhoc_torchrl.learning.learner import OnlineLearner, initial_models
@@ -20,7 +22,9 @@ from adhoc_torchrl.learning.library import TeammateLibrary
 from adhoc_torchrl.learning.metrics import teammate_metrics
 from adhoc_torchrl.learning.precision import planner_models, resolved_precision
 from adhoc_torchrl.planning.policy import MCTSPolicy
-from adhoc_torchrl.planning.simulators import learned_simulator, plastic_nn_simulator, plastic_simulator, team_rollout
+from adhoc_torchrl.planning.simulators import (
+    TrueTeam, learned_simulator, plastic_nn_simulator, plastic_simulator, team_rollout,
+)
 from adhoc_torchrl.planning.types import PlannerConfig, RolloutPolicy, Simulator
 from adhoc_torchrl.seeding import stream
 
@@ -102,12 +106,20 @@ def build_plastic(cfg, env: AdHocEnv) -> AdHocAgent:
     return AdHocAgent(planner(cfg, simulator, generator, team_rollout(env.current_team, env.size)), generator)
 
 
-def _learning_planner(cfg, env: AdHocEnv, simulator_of) -> LearningAgent:
+def _learning_planner(cfg, env: AdHocEnv, simulator_of, team: TeamPolicy | None = None) -> LearningAgent:
+    """A planner over ``simulator_of(world, teammates)``, its models learned online.
+    Without ``team`` it learns a teammate model beside the world model; told the true
+    ``team``, it learns the world model alone and its teammates are that team's rule
+    (``TrueTeam``), for the search and for ``planner.rollout=team`` alike."""
     generator = stream(cfg.seed, "agent", env.device)
     learner = OnlineLearner(env.size, LearnerConfig.from_section(cfg.learner, "learner"), seed=int(cfg.seed),
-                            device=env.device)
+                            learn_teammates=team is None, device=env.device)
     # the search runs the learner's models, or copies of them in planner.precision
-    world, teammates = planner_models(networks_precision(cfg, env), learner.world_model, learner.teammate_model)
+    precision = networks_precision(cfg, env)
+    if team is None:
+        world, teammates = planner_models(precision, learner.world_model, learner.teammate_model)
+    else:
+        (world,), teammates = planner_models(precision, learner.world_model), TrueTeam(team, env.size)
     policy = planner(cfg, simulator_of(world, teammates), generator, teammates.sample_as_team)
     return LearningAgent(policy, generator, learner, float(cfg.train.epsilon))
 
@@ -118,6 +130,11 @@ def build_plastic_nn(cfg, env: AdHocEnv) -> LearningAgent:
 
 def build_mcts(cfg, env: AdHocEnv) -> LearningAgent:
     return _learning_planner(cfg, env, learned_simulator)
+
+
+def build_mcts_true_team(cfg, env: AdHocEnv) -> LearningAgent:
+    # the team playing now, also after a team switch, as plastic is told it
+    return _learning_planner(cfg, env, learned_simulator, team=env.current_team)
 
 
 def build_mcts_library(cfg, env: AdHocEnv) -> LibraryAgent:

@@ -5,7 +5,9 @@ from typing import Any, Callable
 
 from adhoc_torchrl.agents.base import AdHocAgent, Agent, HandCodedPolicy, RandomPolicy
 from adhoc_torchrl.agents.dqn import build_dqn
-from adhoc_torchrl.agents.planning import build_mcts, build_mcts_library, build_plastic, build_plastic_nn
+from adhoc_torchrl.agents.planning import (
+    build_mcts, build_mcts_library, build_mcts_true_team, build_plastic, build_plastic_nn,
+)
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.seeding import stream
 
@@ -28,6 +30,7 @@ AGENTS: dict[str, AgentBuilder] = {
     "plastic": build_plastic,
     "plastic_nn": build_plastic_nn,
     "mcts": build_mcts,
+    "mcts_true_team": build_mcts_true_team,
     "mcts_library": build_mcts_library,
     "dqn": build_dqn,
 }

@@ -2,7 +2,7 @@
 
 The search only ever calls ``Simulator.step``; whether the step comes from the
 true rules or from learned networks is the simulator's business. The pursuit
-simulators are a composition of two parts, so the three planning agents share
+simulators are a composition of two parts, so the planning agents share
 everything but the parts they learn:
 
 - a *teammate sampler* ``(positions[B, 5, 2], generator) -> actions[B, 3]``
@@ -12,7 +12,8 @@ everything but the parts they learn:
 
 The reward is the task's: -1 for a step that does not capture, 0 for the one
 that does. With learned dynamics "captured" is the world model's own
-prediction, so the ``mcts`` agent never reads the true rules or reward.
+prediction, so the ``mcts`` and ``mcts_true_team`` agents never read the true rules
+or reward.
 
 The learned parts run compiled where they can (``fused_step``: on CPU tensors,
 where numba is installed), with the same outputs as the models' torch methods,
@@ -83,19 +84,33 @@ def plastic_simulator(team: TeamPolicy, size: int, prey_can_stay: bool = True) -
     return PursuitSimulator(true_teammates(team, size), true_dynamics(size, prey_can_stay))
 
 
+def learned_teammates(teammate_model, fused: bool = True) -> TeammateSampler:
+    """A learned ``TeammateModel``'s sampler: compiled where ``fused`` and possible, else
+    its ``sample_actions``."""
+    return fused_teammates(teammate_model) if fused else teammate_model.sample_actions
+
+
+class TrueTeam:
+    """The true team behind a teammate model's two samplers, for the agents told the team:
+    ``sample_actions`` (predators 1..3, ``true_teammates``) and ``sample_as_team``
+    (predator 0 as the team would move it, ``team_rollout``)."""
+
+    def __init__(self, team: TeamPolicy, size: int):
+        self.sample_actions = true_teammates(team, size)
+        self.sample_as_team = team_rollout(team, size)
+
+
 def plastic_nn_simulator(
     teammate_model, size: int, prey_can_stay: bool = True, fused: bool = True
 ) -> PursuitSimulator:
-    """PLASTIC-Model(NN): true dynamics, teammates sampled from a learned ``TeammateModel``
-    (compiled where ``fused`` and possible, else its ``sample_actions``)."""
-    teammates = fused_teammates(teammate_model) if fused else teammate_model.sample_actions
-    return PursuitSimulator(teammates, true_dynamics(size, prey_can_stay))
+    """PLASTIC-Model(NN): true dynamics, teammates sampled from a learned ``TeammateModel``."""
+    return PursuitSimulator(learned_teammates(teammate_model, fused), true_dynamics(size, prey_can_stay))
 
 
 def learned_simulator(world_model, teammate_model, fused: bool = True) -> PursuitSimulator:
-    """The thesis's agent: a learned ``WorldModel`` (or ``CategoricalWorldModel``) and
-    ``TeammateModel``; nothing of the true rules or reward. ``fused``: their compiled
-    step where possible; else their torch methods ``sample_actions`` and ``sample_next``."""
-    if not fused:
-        return PursuitSimulator(teammate_model.sample_actions, world_model.sample_next)
-    return PursuitSimulator(fused_teammates(teammate_model), fused_dynamics(world_model))
+    """A learned ``WorldModel`` (or ``CategoricalWorldModel``) with a ``TeammateModel``
+    (the thesis's agent), a library of them, or a ``TrueTeam`` (the agent told the team):
+    nothing of the true rules or reward. ``fused``: the models' compiled step where
+    possible; else their torch methods ``sample_actions`` and ``sample_next``."""
+    dynamics = fused_dynamics(world_model) if fused else world_model.sample_next
+    return PursuitSimulator(learned_teammates(teammate_model, fused), dynamics)
