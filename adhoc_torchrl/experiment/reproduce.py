@@ -42,7 +42,7 @@ from adhoc_torchrl.experiment.config import ConfigError, group_options
 from adhoc_torchrl.machine import available_cores, machine_record
 
 PROG = "python -m adhoc_torchrl.experiment.reproduce"
-AGENTS = ("mcts", "plastic_nn", "dqn", "plastic", "random", "handcoded")  # the costliest first
+AGENTS = ("mcts", "mcts_true_team", "plastic_nn", "dqn", "plastic", "random", "handcoded")  # the costliest first
 TEAMS = ("greedy", "aware")
 SIZES = (20, 10, 5)
 TRAINING_SHARE = 0.3  # the share of a learning job's progress its training stands for; its evaluations the rest

@@ -61,7 +61,7 @@ class PlannerConfig(SearchConfig):
     rollout: str = choice("random", ROLLOUTS, doc="random (the thesis) or team: predator 0 moves as the agent thinks the team would")
     parallel_batch: int = integer(1024, minimum=1, doc="root parallelism: trees per state = parallel_batch // states searched")
     min_tree_playouts: int = integer(8, minimum=1, doc="root parallelism: no tree with fewer playouts than this")
-    precision: str = choice("auto", PRECISIONS, doc="the learned networks in the search (mcts, plastic_nn): auto is bf16 where the device computes it natively, else fp32; training stays fp32")
+    precision: str = choice("auto", PRECISIONS, doc="the learned networks in the search (mcts, mcts_true_team, plastic_nn, mcts_library): auto is bf16 where the device computes it natively, else fp32; training stays fp32")
 
 
 @dataclass
