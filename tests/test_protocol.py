@@ -90,6 +90,20 @@ def test_interrupted_run_resumes_to_the_same_numbers(agent, tmp_path, monkeypatc
     assert [e["steps"] for e in resumed["evaluations"]] == [e["steps"] for e in straight["evaluations"]]
 
 
+def test_the_true_team_agent_gives_the_same_numbers_for_the_same_seed(tmp_path):
+    overrides = ("agent=mcts_true_team", "world='5'", "eval.episodes=4", "planner.playouts=8", "world.max_steps=20",
+                 "train.evaluate_after=[2]", "logger.tensorboard=false")
+    first, again, other = (run(compose_config(*overrides, f"seed={seed}"), tmp_path / name, progress=False)
+                           for name, seed in (("first", 0), ("again", 0), ("other", 1)))
+    assert first["evaluations"][0]["steps"] == again["evaluations"][0]["steps"]
+    models = [torch.load(tmp_path / name / CHECKPOINT, weights_only=False)["agent"]["learner"]["world_model"]
+              for name in ("first", "again", "other")]
+    assert all(torch.equal(models[0][key], models[1][key]) for key in models[0])
+    # another seed trains on other episodes: the same start states, another world model
+    assert first["start_states_sha1"] == other["start_states_sha1"]
+    assert not all(torch.equal(models[0][key], models[2][key]) for key in models[0])
+
+
 def test_a_team_switch_mid_run_changes_the_team_without_notice(tmp_path):
     """Under train.team_schedule the agent trains with one team, then another; each
     checkpoint is evaluated with the team of its moment, on the same start states."""
