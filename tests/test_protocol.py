@@ -90,6 +90,7 @@ def test_interrupted_run_resumes_to_the_same_numbers(agent, tmp_path, monkeypatc
     assert [e["steps"] for e in resumed["evaluations"]] == [e["steps"] for e in straight["evaluations"]]
 
 
+@pytest.mark.slow
 def test_the_true_team_agent_gives_the_same_numbers_for_the_same_seed(tmp_path):
     overrides = ("agent=mcts_true_team", "world='5'", "eval.episodes=4", "planner.playouts=8", "world.max_steps=20",
                  "train.evaluate_after=[2]", "logger.tensorboard=false")
