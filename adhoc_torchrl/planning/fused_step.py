@@ -69,6 +69,23 @@ def _offset(source, target, size):
 
 
 @_kernel
+def _reach(x, y, dx, dy, size):
+    """The flat cell id (``x * N + y``) that a move by (dx, dy) from (x, y) reaches on the torus."""
+    return ((x + dx) % size) * size + (y + dy) % size
+
+
+@_kernel
+def _insert_sorted(keys, offsets, count, key, dx, dy):
+    """Insert ``key`` and its offset (dx, dy) into ``keys[:count]``, kept ascending, and
+    ``offsets[:count]`` beside it (an insertion sort over a few elements)."""
+    j = count
+    while j > 0 and keys[j - 1] > key:
+        keys[j], offsets[j, 0], offsets[j, 1] = keys[j - 1], offsets[j - 1, 0], offsets[j - 1, 1]
+        j -= 1
+    keys[j], offsets[j, 0], offsets[j, 1] = key, dx, dy
+
+
+@_kernel
 def _teammate_features(positions, size, out):
     """``features.teammate_features``: positions [B, 5, 2] int64 -> out [B, 3, 8] float32.
 
@@ -88,12 +105,7 @@ def _teammate_features(positions, size, out):
                     continue
                 dx = _offset(x, positions[b, other + 1, 0], size)
                 dy = _offset(y, positions[b, other + 1, 1], size)
-                key = (abs(dx) + abs(dy)) * 4 + other
-                j = k  # insertion into the sorted keys[:k]
-                while j > 0 and keys[j - 1] > key:
-                    keys[j], offsets[j, 0], offsets[j, 1] = keys[j - 1], offsets[j - 1, 0], offsets[j - 1, 1]
-                    j -= 1
-                keys[j], offsets[j, 0], offsets[j, 1] = key, dx, dy
+                _insert_sorted(keys, offsets, k, (abs(dx) + abs(dy)) * 4 + other, dx, dy)
                 k += 1
             for j in range(3):
                 out[b, v, 2 + 2 * j] = offsets[j, 0]
@@ -160,12 +172,7 @@ def _write_state(b, proposed, size, next_positions, capture):
     for p in range(4):
         dx = _offset(next_positions[b, 0, 0], next_positions[b, p + 1, 0], size)
         dy = _offset(next_positions[b, 0, 1], next_positions[b, p + 1, 1], size)
-        key = dx * (2 * size + 1) + dy
-        j = p
-        while j > 0 and keys[j - 1] > key:
-            keys[j], offsets[j, 0], offsets[j, 1] = keys[j - 1], offsets[j - 1, 0], offsets[j - 1, 1]
-            j -= 1
-        keys[j], offsets[j, 0], offsets[j, 1] = key, dx, dy
+        _insert_sorted(keys, offsets, p, dx * (2 * size + 1) + dy, dx, dy)
     for j in range(4):
         capture[b, 2 * j] = offsets[j, 0]
         capture[b, 2 * j + 1] = offsets[j, 1]
@@ -186,7 +193,7 @@ def _settle_regression(positions, delta, size, next_positions, capture):
             if abs(dx) + abs(dy) > 1:
                 dx, dy = 0, 0
             cells[e] = x * size + y
-            proposed[e] = ((x + dx) % size) * size + (y + dy) % size
+            proposed[e] = _reach(x, y, dx, dy, size)
         _settle_row(cells, proposed)
         _write_state(b, proposed, size, next_positions, capture)
 
@@ -203,7 +210,7 @@ def _propose(positions, moves, deltas, size, cells, proposed):
             x, y = positions[b, e, 0], positions[b, e, 1]
             move = moves[b, e]
             cells[b, e] = x * size + y
-            proposed[b, e] = ((x + deltas[move, 0]) % size) * size + (y + deltas[move, 1]) % size
+            proposed[b, e] = _reach(x, y, deltas[move, 0], deltas[move, 1], size)
         if _clashes(proposed[b]):
             bad[count] = b
             count += 1
@@ -224,7 +231,7 @@ def _settle_sampled(cells, proposed, bad, redraws, deltas, size, next_positions,
             for e in range(5):
                 x, y = cells[b, e] // size, cells[b, e] % size
                 move = redraws[r, k, e]
-                proposed[b, e] = ((x + deltas[move, 0]) % size) * size + (y + deltas[move, 1]) % size
+                proposed[b, e] = _reach(x, y, deltas[move, 0], deltas[move, 1], size)
             if not _clashes(proposed[b]):
                 valid = True
                 break
