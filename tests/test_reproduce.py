@@ -17,8 +17,11 @@ from adhoc_torchrl.experiment.reproduce import Job, Monitor, Pace, main
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ["eval.episodes=4", "planner.playouts=16", "world.max_steps=30", "train.evaluate_after=[1,3]",
          "logger.tensorboard=false"]
+# the interrupted table: its mcts job trains long enough that the signal, sent once its first
+# checkpoint exists, always lands part-way through its training
+TRAINED = 20
 QUICK = ["--agents", "mcts", "handcoded", "random", "--sizes", "5", "--teams", "greedy", "--jobs", "1", "--every", "1",
-         *SMALL]
+         *(arg for arg in SMALL if not arg.startswith("train.evaluate_after=")), f"train.evaluate_after=[1,{TRAINED}]"]
 
 
 @pytest.mark.parametrize("args, message", [
@@ -115,7 +118,7 @@ def test_an_interrupted_table_continues_and_is_published(tmp_path):
     assert "interrupted: run the same command again to continue" in err
     assert not (tmp_path / "out").exists()
     episode = json.loads(progress.read_text())["episode"]
-    assert episode < 3  # stopped part-way
+    assert episode < TRAINED  # stopped part-way
 
     second = start(*QUICK)
     out, err = second.communicate(timeout=300)
