@@ -17,7 +17,10 @@ own torch methods. Kernels compile at their first call and are cached on disk
 """
 from __future__ import annotations
 
+import signal
 import warnings
+from contextlib import contextmanager
+from typing import Iterator
 
 import numpy as np
 import torch
@@ -54,6 +57,24 @@ def available() -> bool:
                       "(the same numbers, slower on CPU)", RuntimeWarning, stacklevel=2)
         _warned = True
     return njit is not None
+
+
+_HELD = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextmanager
+def _interrupts_held() -> Iterator[None]:
+    """Ctrl-C and SIGTERM wait until the compiled code returns: numba compiles a kernel at its
+    first call and saves it through a ctypes callback, where an interrupt raised would be
+    swallowed and the run would go on. Held, it is raised as the call returns. POSIX only."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _kernel(function):
@@ -260,7 +281,8 @@ class FusedTeammates:
         check_state(positions)
         model = _model(self.model)
         features = torch.empty((positions.shape[0], NUM_PREDATORS - 1, TEAMMATE_FEATURES))
-        _teammate_features(positions.contiguous().numpy(), model.size, features.numpy())
+        with _interrupts_held():
+            _teammate_features(positions.contiguous().numpy(), model.size, features.numpy())
         return sample_categorical(softmax(model.net(features)), generator)
 
 
@@ -283,22 +305,28 @@ class FusedDynamics:
         batch, size = positions.shape[0], model.size
         positions = positions.contiguous().numpy()
         inputs = torch.empty((batch, STATE_FEATURES + JOINT_ACTION_FEATURES))
-        _world_inputs(positions, joint_action.contiguous().numpy(), inputs.numpy())
+        with _interrupts_held():
+            _world_inputs(positions, joint_action.contiguous().numpy(), inputs.numpy())
         output = model.net(inputs)  # [B, 10] or [B, 25]
         next_positions = torch.empty((batch, NUM_ENTITIES, 2), dtype=torch.long)
         capture = torch.empty((batch, CAPTURE_FEATURES))
         if isinstance(model, CategoricalWorldModel):
             probs = softmax(output.unflatten(-1, (NUM_ENTITIES, DISPLACEMENTS)))  # [B, 5, 5]
             cells, proposed = np.empty((batch, NUM_ENTITIES), np.int64), np.empty((batch, NUM_ENTITIES), np.int64)
-            bad = _propose(positions, sample_categorical(probs, generator).numpy(), _DELTAS, size, cells, proposed)
+            moves = sample_categorical(probs, generator).numpy()
+            with _interrupts_held():
+                bad = _propose(positions, moves, _DELTAS, size, cells, proposed)
             if bad.shape[0] and model.max_redraws:
                 redraws = sample_categorical(probs[torch.from_numpy(bad)], generator, model.max_redraws)  # [R, K, 5]
             else:
                 redraws = torch.empty((0, bad.shape[0], NUM_ENTITIES), dtype=torch.long)
-            _settle_sampled(cells, proposed, bad, redraws.numpy(), _DELTAS, size, next_positions.numpy(),
-                            capture.numpy())
+            with _interrupts_held():
+                _settle_sampled(cells, proposed, bad, redraws.numpy(), _DELTAS, size, next_positions.numpy(),
+                                capture.numpy())
         else:
-            _settle_regression(positions, output.reshape(batch, NUM_ENTITIES, 2).numpy(), size, next_positions.numpy(), capture.numpy())
+            with _interrupts_held():
+                _settle_regression(positions, output.reshape(batch, NUM_ENTITIES, 2).numpy(), size,
+                                   next_positions.numpy(), capture.numpy())
         return next_positions, model.capture_head.net(capture).squeeze(-1) > 0
 
 
