@@ -48,23 +48,12 @@ from adhoc_torchrl.learning.precision import planner_models
 from adhoc_torchrl.machine import machine_line, native_bf16
 from adhoc_torchrl.planning.policy import MCTSPolicy, PlannerConfig
 from adhoc_torchrl.planning.search import uct_search
-from adhoc_torchrl.planning.simulators import learned_simulator, plastic_simulator
+from adhoc_torchrl.planning.simulators import Counted, learned_simulator, plastic_simulator
 from adhoc_torchrl.learning.teammate_model import TeammateModel
 from adhoc_torchrl.learning.world_models import make_world_model
 from adhoc_torchrl.planning.types import SearchConfig
 from adhoc_torchrl.testing.play import random_play
 from adhoc_torchrl.testing.sequential_uct import sequential_uct
-
-
-class Counted:
-    """A simulator that counts the states it steps."""
-
-    def __init__(self, simulator):
-        self.simulator, self.num_actions, self.steps = simulator, simulator.num_actions, 0
-
-    def step(self, states, actions, generator):
-        self.steps += states.shape[0]
-        return self.simulator.step(states, actions, generator)
 
 
 def greedy_play_states(count: int, size: int, seed: int) -> torch.Tensor:

@@ -1,10 +1,11 @@
 # The experiment. Groups: agent (who plays the ad hoc slot), team (its teammates),
-# world (the torus size). Every setting, its type, default and check are in the settings
+# world (the torus size), planner (thesis or lean). Every setting, its type, default and check are in the settings
 # dataclasses (adhoc_torchrl/experiment/config.py lists them; docs/configuration.md is
 # written from them). Everything is overridable: `python train.py world.max_steps=200`.
 defaults:
   - run_settings
   - _self_
+  - planner: thesis
   - agent: handcoded
   - team: greedy
   - world: "5"
@@ -21,7 +22,7 @@ hydra:
   help:
     app_name: train.py
     template: |-
-      python train.py [agent=NAME] [team=NAME] [world=N] [setting=value ...]    one run
+      python train.py [agent=NAME] [team=NAME] [world=N] [planner=lean] [setting=value ...]    one run
       python train.py -m agent=A,B team=T,U world=5,10,20 [...]                a sweep (hydra/launcher=parallel: side by side)
 
       Agents:  mcts (UCT over learned world and teammate models, the thesis's agent), plastic (UCT
@@ -33,6 +34,8 @@ hydra:
                per teammate); options team.epsilon (any team), team.cell_order, team.held_destination,
                team.path (aware)
       Worlds:  5, 10, 20, or world.size=N, ${allowed:world.size}
+      Planners: thesis (the default: 1000 playouts of depth 10, random rollouts), lean (100 playouts
+                in one tree per state, team rollouts: a tenth of the simulated steps)
 
       Main settings (docs/configuration.md lists them all; python train.py --cfg job prints a run's):
         planner.playouts, planner.depth, planner.c, planner.rollout=random|team, planner.precision=auto|bf16|fp32

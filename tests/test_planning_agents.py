@@ -27,3 +27,14 @@ def test_agents_told_the_team_plan_with_the_team_of_the_moment(name):
     assert not torch.equal(aware(positions, 5)[:, 1:], make_team("greedy")(positions, 5)[:, 1:])  # the switch shows
     env.set_team(aware)  # a team switch, after the agent was built
     assert torch.equal(simulator.teammates(positions, torch.Generator().manual_seed(1)), aware(positions, 5)[:, 1:])
+
+
+@pytest.mark.parametrize("name", ["plastic", "plastic_nn", "mcts", "mcts_true_team", "mcts_library"])
+def test_the_lean_planner_searches_one_tree_of_a_tenth_of_the_playouts_with_team_rollouts(name):
+    thesis, lean = compose_config().planner, compose_config("planner=lean").planner
+    assert lean.playouts * lean.depth * 10 <= thesis.playouts * thesis.depth
+    env = AdHocEnv("greedy", size=5, batch_size=3, seed=0, max_steps=4)
+    policy = make_agent(compose_config(f"agent={name}", "planner=lean"), env).policy
+    assert policy.rollout_policy is not None and policy.trees_for(1) == policy.trees_for(3) == 1
+    rollout = env.rollout(2, policy, break_when_any_done=False)
+    assert rollout["root_visits"].sum(-1).eq(lean.playouts).all()

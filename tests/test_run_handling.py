@@ -225,7 +225,7 @@ def test_help_lists_agents_teams_worlds_settings_and_the_report(tmp_path):
     result = command("--help", cwd=tmp_path)
     assert result.returncode == 0
     for word in ("mcts", "plastic_nn", "dqn", "handcoded", "greedy", "aware", f"world.size=N, an integer in [{MIN_SIZE}, {MAX_SIZE}]",
-                 "planner.playouts", "docs/configuration.md", "adhoc_torchrl.experiment.report"):
+                 "planner.playouts", "planner=lean", "docs/configuration.md", "adhoc_torchrl.experiment.report"):
         assert word in result.stdout, word
 
 

@@ -23,7 +23,7 @@ from adhoc_torchrl.planning.types import PlannerConfig
 from adhoc_torchrl.seeding import MAX_SEED
 from adhoc_torchrl.settings import Settings, declared, flag, integer, integer_or, number, requirement, text
 
-GROUPS = ("agent", "team", "world")
+GROUPS = ("agent", "team", "world", "planner")
 AGENT_SETTINGS: dict[str, type[Settings]] = {"dqn": DQNConfig, "mcts_library": LibraryConfig}  # under agent.*
 
 

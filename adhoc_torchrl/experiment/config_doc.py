@@ -14,7 +14,8 @@ value of the wrong type, one out of range or an unknown key is refused in one li
 runs. `python train.py --cfg job` prints a run's whole config."""
 
 GROUPS = {"agent": "who plays the ad hoc slot", "team": "its teammates' rule",
-          "world": "the world's size: a config of conf/world/, or world.size=N"}
+          "world": "the world's size: a config of conf/world/, or world.size=N",
+          "planner": "the planner's settings as a set: thesis (§5.3) or lean (a tenth of its simulated steps)"}
 RESUME = "| `resume` | | a run directory | its own overrides (its `.hydra/overrides.yaml`), then the ones given with it, in it |"
 
 
@@ -32,13 +33,13 @@ def cell(text: str) -> str:
 
 def page() -> str:
     """The whole page, Markdown."""
-    chosen = compose_config()
+    chosen = compose_config(hydra=True).hydra.runtime.choices
     lines = ["# Configuration", "", INTRO]
     for section, prefix, cls in schema():
         lines += ["", f"## {section}", "", f"`{cls.__name__}` in `{cls.__module__.replace('.', '/')}.py`.", "",
                   "| key | default | allowed | meaning |", "| --- | --- | --- | --- |"]
         if section == "run":
-            lines += [f"| `{group}` | `{chosen[group].get('name', chosen[group].get('size'))}` | {', '.join(group_options(group))} | "
+            lines += [f"| `{group}` | `{chosen[group]}` | {', '.join(group_options(group))} | "
                       f"{cell(meaning)} |" for group, meaning in GROUPS.items()]
         for f in declared(cls):
             default = f.default_factory() if callable(f.default_factory) else f.default

@@ -30,6 +30,7 @@ from adhoc_torchrl.envs.teams import TeamPolicy
 from adhoc_torchrl.envs.torus import NUM_MOVES
 from adhoc_torchrl.envs.rules import check_size, transition
 from adhoc_torchrl.planning.fused_step import fused_dynamics, fused_teammates
+from adhoc_torchrl.planning.types import Simulator
 
 TeammateSampler = Callable[[torch.Tensor, "torch.Generator | None"], torch.Tensor]
 Dynamics = Callable[[torch.Tensor, torch.Tensor, "torch.Generator | None"], tuple[torch.Tensor, torch.Tensor]]
@@ -114,3 +115,14 @@ def learned_simulator(world_model, teammate_model, fused: bool = True) -> Pursui
     possible; else their torch methods ``sample_actions`` and ``sample_next``."""
     dynamics = fused_dynamics(world_model) if fused else world_model.sample_next
     return PursuitSimulator(learned_teammates(teammate_model, fused), dynamics)
+
+
+class Counted:
+    """``simulator`` counting the states it steps: a planner's cost in simulated steps."""
+
+    def __init__(self, simulator: Simulator):
+        self.simulator, self.num_actions, self.steps = simulator, simulator.num_actions, 0
+
+    def step(self, states: torch.Tensor, actions: torch.Tensor, generator: torch.Generator | None):
+        self.steps += states.shape[0]
+        return self.simulator.step(states, actions, generator)
