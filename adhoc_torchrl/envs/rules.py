@@ -113,12 +113,36 @@ def transition(
     captured [B]). One uniform draw per world picks both the prey's move and
     one of the 120 turn orders.
     """
+    draw = torch.randint(outcome_count(prey_can_stay), (positions.shape[0],), generator=generator, device=positions.device)
+    return _step_by_draw(positions, predator_actions, draw, size, prey_can_stay)
+
+
+def outcome_count(prey_can_stay: bool = True) -> int:
+    """How many equally likely (prey move, turn order) pairs a step draws from: 600, or 480
+    where the prey may not stay."""
+    return (NUM_MOVES + int(prey_can_stay)) * len(_orders(torch.device("cpu")))
+
+
+def transition_outcomes(
+    positions: torch.Tensor, predator_actions: torch.Tensor, size: int, prey_can_stay: bool = True
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Every outcome ``transition`` can draw, each of probability 1 / M (M = ``outcome_count``):
+    positions [B, 5, 2], predator_actions [B, 4] -> (next positions [B, M, 5, 2], captured [B, M])."""
+    batch, outcomes = positions.shape[0], outcome_count(prey_can_stay)
+    draw = torch.arange(outcomes, device=positions.device).repeat(batch)
+    next_positions, captured = _step_by_draw(positions.repeat_interleave(outcomes, 0),
+                                             predator_actions.repeat_interleave(outcomes, 0), draw, size, prey_can_stay)
+    return next_positions.view(batch, outcomes, NUM_ENTITIES, 2), captured.view(batch, outcomes)
+
+
+def _step_by_draw(
+    positions: torch.Tensor, predator_actions: torch.Tensor, draw: torch.Tensor, size: int, prey_can_stay: bool
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The step that ``draw`` ([B], in [0, ``outcome_count``)) picks: the prey's move is
+    ``draw`` modulo its move count, the turn order the quotient's."""
     tables = torus_tables(size, positions.device)
-    batch, device = positions.shape[0], positions.device
     prey_moves = NUM_MOVES + int(prey_can_stay)
-    orders = _orders(device)
-    draw = torch.randint(prey_moves * orders.shape[0], (batch,), generator=generator, device=device)
     moves = torch.cat(((draw % prey_moves).unsqueeze(0), predator_actions.t().long()))  # [5, B]
-    order = orders.index_select(0, draw // prey_moves).t()  # [5, B]
+    order = _orders(positions.device).index_select(0, draw // prey_moves).t()  # [5, B]
     next_ids = apply_moves_ids(tables.entity_ids(positions), moves, order, tables)
     return tables.cells(next_ids.t()), captured_ids(next_ids, tables)
