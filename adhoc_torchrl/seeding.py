@@ -24,6 +24,7 @@ STREAMS: dict[str, int | None] = {
     "learner_batches": 37,  # the learned models' batch order
     "dqn": 41,  # DQN's initial weights and epsilon-greedy draws (TorchRL's modules draw from the global RNG)
     "library": 43,  # the library agent's spawned teammate models: their batch order
+    "truth": 47,  # the models-against-the-truth metric: its subsample, team draws and model samples
 }
 
 

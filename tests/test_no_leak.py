@@ -12,6 +12,10 @@ registry that ``make_team`` draws from; ``plastic`` and ``plastic_nn``, which
 plan over the true rules by design, are the positive controls: the same guard
 must fire for them, or it proves nothing. ``mcts_true_team`` is told the team, so
 the team's calls inside its searches are counted there, and must be there.
+
+The models-against-the-truth metric (``experiment/truth.py``) reads the true team and
+rules at every checkpoint: outside every search, from the run and not from the agent,
+whose decisions are the same with the metric on and off.
 """
 from __future__ import annotations
 
@@ -36,7 +40,8 @@ FAST = (
 )
 
 TRUE_RULES = {
-    name: getattr(rules, name) for name in ("transition", "captured", "captured_ids", "apply_moves", "apply_moves_ids")
+    name: getattr(rules, name)
+    for name in ("transition", "transition_outcomes", "captured", "captured_ids", "apply_moves", "apply_moves_ids")
 }
 TRUE_TEAM = {
     "greedy": teams.greedy,
@@ -121,6 +126,7 @@ def test_the_guard_patches_every_holder(guard):
         ("adhoc_torchrl.envs.pursuit_env", "transition"),
         ("adhoc_torchrl.envs.rules", "transition"),
         ("adhoc_torchrl.envs.rules", "captured_ids"),
+        ("adhoc_torchrl.experiment.truth", "transition_outcomes"),
         ("adhoc_torchrl.envs.teams", "greedy"),
         ("adhoc_torchrl.envs.teams", "aware"),
         ("adhoc_torchrl.planning.policy", "uct_search"),
@@ -142,6 +148,8 @@ def test_mcts_never_reads_the_true_rules_or_team(guard, tmp_path, world_model, r
     assert guard.searches > 0
     assert guard.outside["transition"] > 0 and guard.outside["captured_ids"] > 0
     assert guard.outside["greedy"] > 0
+    # the truth metric read the true rules at each checkpoint, outside every search
+    assert guard.outside["transition_outcomes"] == 2 and all("truth" in e for e in results["evaluations"])
 
 
 def test_the_library_agent_never_reads_the_true_rules_or_team(guard, tmp_path):
@@ -189,3 +197,39 @@ def test_each_guarded_function_is_seen_inside_the_true_simulators(guard, tmp_pat
     guard.inside.clear()
     play(tmp_path / "plastic_nn", "agent=plastic_nn")
     assert guard.inside["transition"] > 0 and guard.inside["greedy"] == 0
+
+
+def same_state(first, second) -> bool:
+    """Whether two nested states (tensors, numbers, ...) hold the same values."""
+    import torch
+
+    leaves = [torch.utils._pytree.tree_leaves(state) for state in (first, second)]
+    return len(leaves[0]) == len(leaves[1]) and all(
+        torch.equal(a, b) if isinstance(a, torch.Tensor) else a == b for a, b in zip(*leaves))
+
+
+@pytest.mark.parametrize("agent", ["mcts", pytest.param("mcts_library", marks=pytest.mark.slow)])
+def test_the_truth_metric_reads_the_truth_outside_the_agent_and_changes_none_of_its_decisions(guard, tmp_path, monkeypatch, agent):
+    import copy
+
+    import torch
+
+    measured = Experiment.against_truth
+    seen = []
+
+    def watched(self, *args):
+        before = copy.deepcopy(self.agent.state_dict())
+        scores = measured(self, *args)
+        # no search under way, and the agent's streams and models are as the metric found them
+        seen.append(guard.depth == 0 and same_state(before, self.agent.state_dict()))
+        return scores
+
+    monkeypatch.setattr(Experiment, "against_truth", watched)
+    on = play(tmp_path / "on", f"agent={agent}")
+    off = play(tmp_path / "off", f"agent={agent}", "eval.truth_states=0")
+    assert not guard.inside, dict(guard.inside)
+    assert seen == [True, True]
+    assert all("truth" in e for e in on["evaluations"]) and not any("truth" in e for e in off["evaluations"])
+    assert [e["steps"] for e in on["evaluations"]] == [e["steps"] for e in off["evaluations"]]
+    trained = [torch.load(tmp_path / name / "checkpoint.pt", weights_only=False)["agent"] for name in ("on", "off")]
+    assert same_state(*trained)

@@ -202,6 +202,9 @@ def test_an_evaluation_interrupted_half_way_resumes_where_it_stood(tmp_path, mon
     calls.update(evaluation=0, stop_after=None)
     resumed = run(compose_config(*overrides), tmp_path / "cut", progress=False, snapshot_seconds=0)
     assert resumed["evaluations"][0]["steps"] == straight["evaluations"][0]["steps"]
+    # the snapshot kept the states played before it: the models are measured on the same ones
+    measured = [{k: v for k, v in run["evaluations"][0]["truth"].items() if k != "seconds"} for run in (resumed, straight)]
+    assert measured[0] == measured[1] and measured[0]["states"] > 0
     assert calls["evaluation"] == full - (full // 2 - 1)  # the searches after the snapshot, not all again
     assert not (tmp_path / "cut" / "evaluation.pt").exists()
 

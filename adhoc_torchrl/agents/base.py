@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 from typing import Any
 
 import torch
@@ -70,6 +71,20 @@ class EpsilonGreedy(TensorDictModuleBase):
         return tensordict.set("action", action)
 
 
+@dataclass(frozen=True)
+class PlannedModels:
+    """The learned models an agent's planner samples from, as the planner runs them
+    (``planner_models``: the model or its lower-precision copy): a teammate model and a
+    world model, None where the planner uses the truth (``plastic_nn``'s dynamics,
+    ``mcts_true_team``'s team) or the agent learns none."""
+
+    teammates: Any = None
+    world: Any = None
+
+    def __bool__(self) -> bool:
+        return self.teammates is not None or self.world is not None
+
+
 class Agent(ABC):
     """Everything the protocol asks of the agent in predator 0's slot.
 
@@ -98,6 +113,11 @@ class Agent(ABC):
 
     @abstractmethod
     def set_random_state(self, state: dict[str, Any]) -> None: ...
+
+    def planned_models(self) -> PlannedModels:
+        """The learned models its planner samples from now, for the evaluation to measure
+        against the true ones (``experiment/truth.py``); none unless an agent says so."""
+        return PlannedModels()
 
 
 class AdHocAgent(Agent):

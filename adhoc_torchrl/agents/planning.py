@@ -12,7 +12,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
-from adhoc_torchrl.agents.base import AdHocAgent
+from adhoc_torchrl.agents.base import AdHocAgent, PlannedModels
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.envs.teams import TeamPolicy
 from adhoc_torchrl.learning.buffer import rollout_transitions
@@ -36,9 +36,14 @@ class LearningAgent(AdHocAgent):
 
     learns = True
 
-    def __init__(self, policy: TensorDictModuleBase, generator: torch.Generator, learner: OnlineLearner, epsilon: float):
+    def __init__(self, policy: TensorDictModuleBase, generator: torch.Generator, learner: OnlineLearner, epsilon: float,
+                 planned: PlannedModels):
         super().__init__(policy, generator, epsilon)
         self.learner = learner
+        self.planned = planned
+
+    def planned_models(self) -> PlannedModels:
+        return self.planned
 
     def learn(self, rollout: TensorDictBase) -> dict[str, float]:
         """Score the models on the new episode before learning from it (held out), then learn."""
@@ -65,9 +70,13 @@ class LibraryAgent(LearningAgent):
     model; after each training episode the library updates its belief and assigns the
     episode (``TeammateLibrary.observe``), and the world model learns from it."""
 
-    def __init__(self, policy, generator, learner: OnlineLearner, library: TeammateLibrary, epsilon: float):
-        super().__init__(policy, generator, learner, epsilon)
+    def __init__(self, policy, generator, learner: OnlineLearner, library: TeammateLibrary, epsilon: float, world):
+        super().__init__(policy, generator, learner, epsilon, PlannedModels(world=world))
         self.library = library
+
+    def planned_models(self) -> PlannedModels:
+        # the most believed model, which the planner samples from until the library next moves
+        return PlannedModels(self.library.current.planner_model, self.planned.world)
 
     def held_out(self, episode: TensorDictBase) -> dict[str, float]:
         # the teammate scores are the planning model's, before the library moves
@@ -106,11 +115,14 @@ def build_plastic(cfg, env: AdHocEnv) -> AdHocAgent:
     return AdHocAgent(planner(cfg, simulator, generator, team_rollout(env.current_team, env.size)), generator)
 
 
-def _learning_planner(cfg, env: AdHocEnv, simulator_of, team: TeamPolicy | None = None) -> LearningAgent:
+def _learning_planner(cfg, env: AdHocEnv, simulator_of, team: TeamPolicy | None = None,
+                      plans_with_world: bool = True) -> LearningAgent:
     """A planner over ``simulator_of(world, teammates)``, its models learned online.
     Without ``team`` it learns a teammate model beside the world model; told the true
     ``team``, it learns the world model alone and its teammates are that team's rule
-    (``TrueTeam``), for the search and for ``planner.rollout=team`` alike."""
+    (``TrueTeam``), for the search and for ``planner.rollout=team`` alike.
+    ``plans_with_world``: whether the simulator steps the learned world model (False
+    where it steps the true rules instead, as ``plastic_nn``'s does)."""
     generator = stream(cfg.seed, "agent", env.device)
     learner = OnlineLearner(env.size, LearnerConfig.from_section(cfg.learner, "learner"), seed=int(cfg.seed),
                             learn_teammates=team is None, device=env.device)
@@ -121,11 +133,13 @@ def _learning_planner(cfg, env: AdHocEnv, simulator_of, team: TeamPolicy | None 
     else:
         (world,), teammates = planner_models(precision, learner.world_model), TrueTeam(team, env.size)
     policy = planner(cfg, simulator_of(world, teammates), generator, teammates.sample_as_team)
-    return LearningAgent(policy, generator, learner, float(cfg.train.epsilon))
+    planned = PlannedModels(teammates if team is None else None, world if plans_with_world else None)
+    return LearningAgent(policy, generator, learner, float(cfg.train.epsilon), planned)
 
 
 def build_plastic_nn(cfg, env: AdHocEnv) -> LearningAgent:
-    return _learning_planner(cfg, env, lambda world, teammates: plastic_nn_simulator(teammates, env.size, env.prey_can_stay))
+    return _learning_planner(cfg, env, lambda world, teammates: plastic_nn_simulator(teammates, env.size, env.prey_can_stay),
+                             plans_with_world=False)
 
 
 def build_mcts(cfg, env: AdHocEnv) -> LearningAgent:
@@ -151,4 +165,4 @@ def build_mcts_library(cfg, env: AdHocEnv) -> LibraryAgent:
     )
     (world,) = planner_models(precision, learner.world_model)
     policy = planner(cfg, learned_simulator(world, library), generator, library.sample_as_team)
-    return LibraryAgent(policy, generator, learner, library, float(cfg.train.epsilon))
+    return LibraryAgent(policy, generator, learner, library, float(cfg.train.epsilon), world)

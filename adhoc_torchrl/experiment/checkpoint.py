@@ -102,7 +102,8 @@ def flat_config(config: dict) -> dict[str, float | int | str | bool]:
     return flat
 
 
-FREE_ON_RESUME = ("threads", "logger.")  # settings that change no number the run has produced
+# settings that change no number the run has produced (eval.truth_*: only the measures of later checkpoints)
+FREE_ON_RESUME = ("threads", "logger.", "eval.truth_")
 
 
 def config_changes(saved: dict, config: dict) -> list[str]:

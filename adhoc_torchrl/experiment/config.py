@@ -36,6 +36,10 @@ class EvalConfig(Settings):
     episodes: int = integer(100, minimum=1, doc="evaluation episodes, all played as one batch")
     seed: int = integer(20240501, minimum=0, maximum=2**63 - 1, doc="fixes the evaluation start states for every agent, team and seed")
     confidence: float = number(0.9, 0, 1, low_open=True, high_open=True, doc="level of the t-interval")
+    truth_states: int = integer(1000, minimum=0, doc="the most states of an evaluation's play on which the learned models "
+                                "are measured against the true ones (docs/learning.md, Models against the truth); 0: off")
+    truth_team_draws: int = integer(512, minimum=1, doc="draws of the true team per measured state, whose shares are its action distribution")
+    truth_world_samples: int = integer(256, minimum=1, doc="world-model samples per measured state, whose shares are its next-state distribution")
 
 
 @dataclass(frozen=True)

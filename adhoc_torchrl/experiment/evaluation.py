@@ -6,7 +6,7 @@ from typing import Callable
 
 import torch
 from scipy import stats
-from tensordict import TensorDict
+from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from adhoc_torchrl.envs.pursuit_env import PursuitEnv
@@ -40,6 +40,7 @@ def play_episodes(
     on_step: Callable[[int], None] | None = None,
     resume: Unfinished | None = None,
     on_progress: Callable[[Unfinished], None] | None = None,
+    on_transition: Callable[[TensorDictBase], None] | None = None,
 ) -> torch.Tensor:
     """Play one episode per start state, all at once, until each ends.
 
@@ -51,6 +52,8 @@ def play_episodes(
     ``on_progress`` is handed the evaluation as it stands after every step, and
     ``resume`` carries on from such a state (with the random streams of that
     moment restored by the caller, the episodes end as they would have).
+    ``on_transition`` is handed every step's transitions of the worlds the policy acted
+    in (the state, ``"action"``, ``("next", ...)``), before ``on_progress``.
     """
     count = start_positions.shape[0]
     if resume is None:
@@ -69,6 +72,8 @@ def play_episodes(
     while running.any():
         action[running] = policy(td[running].exclude("action"))["action"]
         td = env.step(td.set("action", action))
+        if on_transition is not None:
+            on_transition(td[running])
         ended = running & td["next", "done"].view(-1)
         steps[ended] = td["next", "step_count"].view(-1)[ended]
         running &= ~ended

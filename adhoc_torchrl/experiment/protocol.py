@@ -20,7 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl.record.loggers.tensorboard import TensorboardLogger
 from tqdm import tqdm
 
-from adhoc_torchrl.agents.base import Agent
+from adhoc_torchrl.agents.base import Agent, PlannedModels
 from adhoc_torchrl.agents.registry import make_agent
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.experiment.checkpoint import (
@@ -29,6 +29,7 @@ from adhoc_torchrl.experiment.checkpoint import (
 )
 from adhoc_torchrl.experiment.evaluation import Score, Unfinished, evaluation_start_states, play_episodes, summarize
 from adhoc_torchrl.experiment.schedule import schedule, team_at
+from adhoc_torchrl.experiment.truth import PlayedTransitions, measure, truth_stream
 from adhoc_torchrl.learning.precision import resolved_precision
 from adhoc_torchrl.machine import machine_record, torch_threads
 from adhoc_torchrl.seeding import evaluation_seed, stream_seed
@@ -99,9 +100,13 @@ class Experiment:
     # -- the protocol ------------------------------------------------------------
     def evaluate(self, after_episodes: int) -> dict:
         """Score the agent on the evaluation start states, carrying on from this
-        checkpoint's unfinished evaluation if the run directory holds one."""
+        checkpoint's unfinished evaluation if the run directory holds one; with the
+        learned models it plans with measured against the true ones on the states it
+        played (``truth``, where it has such models and ``eval.truth_states`` is above 0)."""
         for env in (self.env, self.eval_env):  # the team of that moment (a planner over the true team reads self.env's)
             env.set_team(*team_at(self.cfg, max(after_episodes, 1)))
+        models = self.agent.planned_models()
+        played = PlayedTransitions() if models and self.cfg.eval.truth_states > 0 else None
         path = self.run_dir / UNFINISHED_EVALUATION
         saved = None
         if path.exists():
@@ -112,6 +117,8 @@ class Experiment:
                 print(f"warning: {path} is unreadable ({type(error).__name__}); the evaluation starts over", file=sys.stderr)
         if saved is not None and saved.get("after_episodes") == after_episodes:
             resume, earlier = Unfinished(**saved["unfinished"]), saved["seconds"]
+            # a snapshot without the pairs played so far (the metric was off) leaves this checkpoint unmeasured
+            played = PlayedTransitions(saved["played"]) if played is not None and "played" in saved else None
             self.eval_env.rng.set_state(saved["env_rng"])
             self.agent.set_random_state(saved["agent_rng"])
         else:
@@ -137,19 +144,34 @@ class Experiment:
                     "after_episodes": after_episodes, "unfinished": unfinished.state_dict(),
                     "seconds": earlier + time.perf_counter() - began,
                     "env_rng": self.eval_env.rng.get_state(), "agent_rng": self.agent.random_state(),
+                    **({} if played is None else {"played": played.state_dict()}),
                 })
                 last_saved = time.perf_counter()
 
-        steps = play_episodes(self.eval_env, self.agent.policy, self.starts, advance, resume, keep)
+        steps = play_episodes(self.eval_env, self.agent.policy, self.starts, advance, resume, keep, played)
         bar.close()
         seconds = earlier + time.perf_counter() - began
         score = summarize(steps, self.cfg.world.max_steps, self.cfg.eval.confidence)
+        truth = None if played is None else self.against_truth(after_episodes, models, played)
         if self.logger is not None:
             scores = {f"eval/{name}": getattr(score, name) for name in ("mean", "low", "high", "capped")}
             times = {"time/eval_seconds": seconds, "time/eval_ms_per_step": 1e3 * seconds / max(int(steps.max()), 1)}
+            if truth is not None:
+                scores |= {f"truth/{name}": value for name, value in truth.items() if name != "seconds"}
+                times["time/truth_seconds"] = truth["seconds"]
             self.logger.log_metrics(scores | times, after_episodes)
         return {"after_episodes": after_episodes, "team": self.eval_env.team_name, **score.as_dict(), "seconds": seconds,
-                "steps": steps.tolist()}
+                "steps": steps.tolist(), **({} if truth is None else {"truth": truth})}
+
+    def against_truth(self, after_episodes: int, models: PlannedModels, played: PlayedTransitions) -> dict[str, float]:
+        """``models`` against the true team of the moment and the true rules on the pairs
+        ``played`` (``truth.measure``), on the checkpoint's own stream, with its seconds."""
+        began = time.perf_counter()
+        env, settings = self.eval_env, self.cfg.eval
+        scores = measure(models, played, env.current_team, env.size, env.prey_can_stay, states=settings.truth_states,
+                         team_draws=settings.truth_team_draws, world_samples=settings.truth_world_samples,
+                         generator=truth_stream(self.cfg.seed, after_episodes, env.device))
+        return {**scores, "seconds": time.perf_counter() - began}
 
     def train_episode(self) -> dict[str, float]:
         """Play training episode ``self.episode + 1`` with that episode's team, then learn."""

@@ -11,7 +11,8 @@ configs differ in anything else, each is a row of its own, named by the keys
 that differ. A results file that cannot be read is skipped with a one-line
 warning naming it.
 
-Writes ``report.md`` (one row per group and checkpoint), ``report.csv`` (one
+Writes ``report.md`` (one row per group and checkpoint; where runs measured their
+models against the truth, a second table of those measures), ``report.csv`` (one
 row per seed and checkpoint, with the ``seed`` and the differing settings) and
 one bar chart per team and world size (``chart_<team>_<world>.png``: one bar per
 group, every agent in the same colour on every chart, 90% whiskers and n).
@@ -32,7 +33,7 @@ COLOURS = dict(zip(AGENT_ORDER, ["#1f77b4", "#17becf", "#9467bd", "#ff7f0e", "#2
 HATCHES = ["", "//", "..", "xx"]
 COLUMNS = ["agent", "team", "world", "variant", "seed", "after_episodes", "mean", "low", "high", "capped", "episodes",
            "confidence"]
-NOT_THE_EXPERIMENT = ("seed", "threads", "logger.")  # what may differ between the seeds of one experiment
+NOT_THE_EXPERIMENT = ("seed", "threads", "logger.", "eval.truth_")  # what may differ between the seeds of one experiment
 
 
 class ReportError(ValueError):
@@ -66,6 +67,7 @@ def _read(path: Path) -> list[dict]:
                 row[key] = float(evaluation[key])
             row["capped"], row["episodes"] = int(evaluation["capped"]), int(evaluation["episodes"])
             row["confidence"] = float(evaluation.get("confidence", 0.9))
+            row["truth"] = {key: float(value) for key, value in evaluation.get("truth", {}).items()}
             if not all(math.isfinite(row[k]) for k in ("mean", "low", "high")):
                 raise ValueError("a score is not a finite number")
             rows.append(row)
@@ -155,6 +157,41 @@ def markdown(summary: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+TRUTH_COLUMNS = {"teammate_cross_entropy": "teammate CE", "teammate_kl": "teammate KL", "teammate_top_hit": "top hit",
+                 "world_kl": "world KL", "world_tv": "world TV", "capture_error": "capture error",
+                 "capture_error_on_captures": "on captures"}
+
+
+def truth_markdown(rows: list[dict]) -> str:
+    """The second table, the learned models against the truth (docs/learning.md, "Models
+    against the truth"): one row per agent, team, world, variant and checkpoint, each
+    measure the mean over the seeds that hold it; "" where no run holds any."""
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        if r.get("truth"):
+            groups.setdefault((r["agent"], r["team"], r["world"], r["variant"], r["after_episodes"]), []).append(r["truth"])
+    if not groups:
+        return ""
+    lines = [
+        "## Models against the truth",
+        "",
+        "The learned models the planner samples from, measured on states of each evaluation's play: cross-entropy "
+        "and KL (nats) against the true team, the share of top choices the true team can take, KL (floored) and "
+        "total variation against the true transition, the capture head's error rate on the true next states and "
+        "on their captures. Means over seeds; - where the agent has no such model.",
+        "",
+        "| agent | team | world | variant | after | seeds | " + " | ".join(TRUTH_COLUMNS.values()) + " |",
+        "| --- | --- | ---: | --- | ---: | ---: | " + " | ".join("---:" for _ in TRUTH_COLUMNS) + " |",
+    ]
+    for (agent, team, world, variant, after), measured in groups.items():
+        cells = []
+        for name in TRUTH_COLUMNS:
+            values = [m[name] for m in measured if name in m]
+            cells.append(f"{sum(values) / len(values):.3f}" if values else "-")
+        lines.append(f"| {agent} | {team} | {world} | {variant or '-'} | {after} | {len(measured)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def charts(summary: list[dict], out: Path) -> list[Path]:
     import matplotlib
 
@@ -210,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     write_csv(rows, out / "report.csv")
     summary = aggregate(rows)
-    table = markdown(summary)
+    table = "\n".join(part for part in (markdown(summary), truth_markdown(rows)) if part)
     (out / "report.md").write_text(table)
     written = charts(summary, out)
     print(table)

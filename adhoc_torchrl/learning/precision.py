@@ -134,6 +134,12 @@ class PlannerCopy:
         return self.current().sample_next(positions, joint_action, generator)
 
 
+def computing_module(model: nn.Module | PlannerCopy) -> nn.Module:
+    """The module a planner's model computes with: a ``PlannerCopy``'s copy (its weights
+    the source's now), else the model itself."""
+    return model.current() if isinstance(model, PlannerCopy) else model
+
+
 def resolved_precision(precision: str, device: torch.device | str = "cpu") -> str:
     """``planner.precision`` as the planner runs it: ``auto`` is bf16 where ``device``
     computes bf16 natively (``machine.native_bf16``), else fp32; fp32 and bf16 are themselves."""
