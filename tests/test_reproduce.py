@@ -3,6 +3,7 @@ before writing anything, runs, reports, says how long each job has left from the
 own progress, and continues where an interrupted session left it."""
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -10,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+import torch
 
 from adhoc_torchrl.experiment import reproduce
 from adhoc_torchrl.experiment.reproduce import Job, Monitor, Pace, main
@@ -36,6 +38,16 @@ QUICK = ["--agents", "mcts", "handcoded", "random", "--sizes", "5", "--teams", "
     (["eval.episodes=-5"], "eval.episodes=-5 is invalid: must be an integer >= 1"),
     (["planner.nope=1"], "planner.nope is not a setting"),
     (["--bogus"], "unrecognized arguments: --bogus"),
+    (["--seeds", "0", "x"], "--seeds=x is invalid: must be integers >= 0"),
+    (["--seeds", "0", "-1"], "--seeds=-1 is invalid: must be integers >= 0"),
+    (["--seeds", "2", "1", "2"], "--seeds 2 is given twice: each seed once"),
+    (["--seed", "1", "--seeds", "2", "3"], "--seed and --seeds both given: give one"),
+    (["--seeds", "0", "1", "--seeds-at", "20=3"], "--seeds-at 20=3 is invalid: must be SIZE=COUNT with SIZE one of the "
+                                                  "--sizes (20, 10, 5) and COUNT from 1 to 2 (the seeds given)"),
+    (["--sizes", "5", "--seeds", "0", "1", "--seeds-at", "20=1"], "--seeds-at 20=1 is invalid"),
+    (["--seeds", "0", "1", "--seeds-at", "5"], "--seeds-at 5 is invalid"),
+    (["--one-seed", "nobody"], "--one-seed nobody is not available: choose one of dqn, handcoded"),
+    (["--seeds", "0", str(2**63)], f"seed={2**63} is invalid"),
 ])
 def test_a_bad_option_is_refused_in_one_line_and_writes_nothing(args, message, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
@@ -60,6 +72,67 @@ def test_a_one_job_rehearsal_runs_and_is_published(tmp_path, monkeypatch, capsys
     assert table["command"].startswith("python -m adhoc_torchrl.experiment.reproduce") and table["seed"] == 0
     assert table["overrides"] == SMALL and len(table["sessions"]) == 1 and table["machine"]["cores"] >= 1
     assert "| greedy | 5 | random |" in (published / "report.md").read_text()
+
+
+def test_one_seed_is_the_whole_table_in_one_sweep_with_the_run_directories_of_one_seed():
+    args = reproduce.parse(["--runs", "runs", "--jobs", "2", "--seed", "4"])
+    assert [reproduce.sweep_arguments(args, sweep) for sweep in reproduce.sweeps(args)] == [[
+        "-m", "agent=mcts,mcts_true_team,plastic_nn,dqn,plastic,random,handcoded", "world=20,10,5", "team=greedy,aware",
+        "seed=4", "hydra.sweep.dir=runs", "hydra/launcher=parallel", "hydra.launcher.n_jobs=2"]]
+    assert reproduce.parse(["--seeds", "4"]).seeds == [4] and reproduce.parse([]).seeds == [0]
+
+
+def test_seeds_per_size_and_one_seed_agents_are_sweeps_of_their_own_the_costliest_first():
+    args = reproduce.parse(["--seeds", "3", "1", "2", "--seeds-at", "20=2", "--one-seed", "plastic", "random",
+                            "--agents", "mcts", "dqn", "plastic", "random", "--teams", "greedy"])
+    plan = [(s.agents, s.sizes, s.seeds) for s in reproduce.sweeps(args)]
+    assert plan == [(["mcts"], [20], [3, 1]), (["mcts"], [10, 5], [3, 1, 2]), (["dqn"], [20], [3, 1]),
+                    (["dqn"], [10, 5], [3, 1, 2]), (["plastic", "random"], [20, 10, 5], [3])]
+    jobs = [job.name for sweep in reproduce.sweeps(args) for job in reproduce.sweep_jobs(args, sweep)]
+    assert jobs[:3] == ["mcts greedy 20 seed 3", "mcts greedy 20 seed 1", "mcts greedy 10 seed 3"]
+    assert len(jobs) == len(set(jobs)) == 2 * (2 + 3 + 3) + 2 * 3
+    arguments = reproduce.sweep_arguments(args, reproduce.sweeps(args)[0])
+    assert "seed=3,1" in arguments and f"hydra.sweep.subdir={reproduce.SEEDED_SUBDIR}" in arguments
+
+
+def test_every_training_seed_is_scored_on_the_same_start_states(tmp_path):
+    from adhoc_torchrl.experiment.config import compose_config
+    from adhoc_torchrl.experiment.protocol import Experiment
+
+    starts = [Experiment(compose_config("agent=handcoded", f"seed={seed}", *SMALL), tmp_path / str(seed),
+                         progress=False).starts for seed in (0, 1)]
+    assert torch.equal(starts[0], starts[1])
+
+
+def test_several_seeds_run_apart_are_published_and_a_lost_run_is_run_again(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("PYTHONPATH", str(ROOT))
+    args = ["--runs", "runs", "--out", "out", "--agents", "random", "handcoded", "--sizes", "5", "--teams", "greedy",
+            "--jobs", "1", "--seeds", "0", "1", "--one-seed", "handcoded", *SMALL]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "3 jobs, 1 side by side in 2 sweeps one after another" in out
+    assert "done: random greedy 5 seed 0:" in out and "done: random greedy 5 seed 1:" in out
+    runs = tmp_path / "out" / "runs"
+    assert sorted(p.name for p in runs.iterdir()) == ["0_handcoded_greedy_5_seed0", "0_random_greedy_5_seed0",
+                                                      "1_random_greedy_5_seed1"]
+    results = [json.loads((runs / name / "results.json").read_text()) for name in ("0_random_greedy_5_seed0",
+                                                                                   "1_random_greedy_5_seed1")]
+    assert [r["seed"] for r in results] == [0, 1]
+    assert results[0]["evaluations"][0]["steps"] != results[1]["evaluations"][0]["steps"]
+    table = json.loads((tmp_path / "out" / "table.json").read_text())
+    assert table["seeds"] == [0, 1] and table["one_seed"] == ["handcoded"] and "seed" not in table
+    assert sorted((r["agent"], r["seed"]) for r in table["runs"]) == [("handcoded", 0), ("random", 0), ("random", 1)]
+    assert "n = 2 seeds" in (tmp_path / "out" / "report.md").read_text()
+
+    kept = (tmp_path / "runs" / "0_random_greedy_5_seed0" / "results.json").read_bytes()
+    shutil.rmtree(tmp_path / "runs" / "1_random_greedy_5_seed1")
+    assert main(args) == 0  # the same command: the lost run again, the others skipped
+    out = capsys.readouterr().out
+    assert "2 already complete" in out and "done: random greedy 5 seed 1:" in out and "seed 0:" not in out
+    assert (tmp_path / "runs" / "0_random_greedy_5_seed0" / "results.json").read_bytes() == kept
+    again = json.loads((runs / "1_random_greedy_5_seed1" / "results.json").read_text())
+    assert [e["steps"] for e in again["evaluations"]] == [e["steps"] for e in results[1]["evaluations"]]
 
 
 def test_time_left_is_the_jobs_own_pace_since_it_first_moved():

@@ -2,22 +2,31 @@
 world sizes, evaluated after 1, 50 and 200 training episodes, then its report.
 
     adhoc-reproduce [--jobs 2] [--runs outputs/thesis-table] [--out results/thesis-table]
-                    [--agents ...] [--teams ...] [--sizes ...] [override ...]
+                    [--agents ...] [--teams ...] [--sizes ...]
+                    [--seed N | --seeds N ...] [--seeds-at SIZE=COUNT ...] [--one-seed AGENT ...]
+                    [override ...]
 
 (or ``python -m adhoc_torchrl.experiment.reproduce``).
 
 The table is one Hydra sweep (``adhoc-train -m``; with ``--jobs`` above 1 the joblib
 launcher runs that many jobs side by side, one torch thread each) in the ``--runs``
-directory, its log in ``<runs>/sweep.log``. While it runs, a line every ``--every``
-seconds says how many jobs are complete, where the running ones are and about how long
-each has left, extrapolated from its own progress in this session. Every option and
-override is checked, for every job, before anything is written: a bad one is refused in
-one line. Running the same command again continues: complete jobs are skipped, the
-others resume from their last checkpoint (an evaluation from its last snapshot). Once
-every job is complete it writes to ``--out`` the report (``report.md``,
-``report.csv``, the charts), each run's ``results.json``, resolved ``config.yaml`` and
-``train.log``, and ``table.json``: the command, seed, wall time (summed over the
-sessions it ran in) and the machine. Overrides (``key=value``) go to every job, so
+directory, its log in ``<runs>/sweep.log``. With ``--seeds`` every job runs once per
+training seed (``--seeds-at 20=3``: only the first three at 20x20; ``--one-seed plastic
+random handcoded``: those agents, which learn nothing, with the first seed only), each
+run's directory naming its seed; jobs with other seeds are sweeps of their own, run one
+after another in the same directory, the costliest agents first. The evaluation start
+states depend on ``eval.seed`` alone, so every seed and agent is scored on the same ones.
+
+While it runs, a line every ``--every`` seconds says how many jobs are complete, where
+the running ones are and about how long each has left, extrapolated from its own
+progress in this session. Every option and override is checked, for every job, before
+anything is written: a bad one is refused in one line. Running the same command again
+continues: complete jobs are skipped, the others resume from their last checkpoint (an
+evaluation from its last snapshot). Once every job is complete it writes to ``--out``
+the report (``report.md``, ``report.csv``, the charts), each run's ``results.json``,
+resolved ``config.yaml`` and ``train.log``, and ``table.json``: the command, the seeds,
+every run's directory, the wall time (summed over the sessions it ran in) and the
+machine. Overrides (``key=value``) go to every job, so
 ``eval.episodes=10 planner.playouts=50`` makes a quick rehearsal of the whole thing.
 """
 from __future__ import annotations
@@ -27,11 +36,13 @@ import itertools
 import json
 import os
 import platform
+import re
 import shlex
 import signal
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable
@@ -47,21 +58,26 @@ TEAMS = ("greedy", "aware")
 SIZES = (20, 10, 5)
 TRAINING_SHARE = 0.3  # the share of a learning job's progress its training stands for; its evaluations the rest
 FINISHED_SECONDS = 10.0  # how often the monitor looks for finished jobs (a glob and a read per job)
+OVERRIDE = re.compile(r"[~+]*[A-Za-z_][\w./-]*=")  # a Hydra override's start (``--seeds-at``'s SIZE=COUNT is not one)
+SEEDED_SUBDIR = "${hydra.job.num}_${agent.name}_${team.name}_${world.size}_seed${seed}"  # a run's directory, several seeds
 
 
 class Job:
-    """One cell of the table: an (agent, team, world) run in the sweep."""
+    """One run of the table: an (agent, team, world) cell with one training seed. ``seed``
+    is None in a table of one seed, whose run directories do not name it."""
 
-    def __init__(self, agent: str, team: str, size: int):
-        self.agent, self.team, self.size = agent, team, size
+    def __init__(self, agent: str, team: str, size: int, seed: int | None = None):
+        self.agent, self.team, self.size, self.seed = agent, team, size, seed
 
     @property
     def name(self) -> str:
-        return f"{self.agent} {self.team} {self.size}"
+        return f"{self.agent} {self.team} {self.size}" + ("" if self.seed is None else f" seed {self.seed}")
 
     def directory(self, runs: Path) -> Path | None:
-        """The job's run directory (``<num>_<agent>_<team>_<size>``), once Hydra made it."""
-        found = sorted(runs.glob(f"*_{self.agent}_{self.team}_{self.size}"))
+        """The job's run directory (``<num>_<agent>_<team>_<size>``, with ``_seed<seed>`` in
+        a table of several seeds: ``SEEDED_SUBDIR``), once Hydra made it."""
+        seeded = "" if self.seed is None else f"_seed{self.seed}"
+        found = sorted(runs.glob(f"*_{self.agent}_{self.team}_{self.size}{seeded}"))
         return found[0] if found else None
 
     def progress(self, runs: Path) -> dict | None:
@@ -87,13 +103,61 @@ class Job:
         return TRAINING_SHARE * trained + (1 - TRAINING_SHARE) * evaluated
 
 
-def sweep_arguments(args: argparse.Namespace) -> list[str]:
-    """The sweep's command line, as ``adhoc-train -m`` takes it; agents vary slowest, so
-    the costliest jobs start first."""
+@dataclass
+class Sweep:
+    """Agents, sizes and seeds whose every combination (with every team) is one Hydra sweep."""
+
+    agents: list[str]
+    sizes: list[int]
+    seeds: list[int]
+
+
+def seeds_for(args: argparse.Namespace, agent: str, size: int) -> list[int]:
+    """The training seeds of ``agent`` at ``size``: the first of ``--seeds`` for an agent of
+    ``--one-seed``, else the first ``--seeds-at`` count of them at that size, else all."""
+    if agent in args.one_seed:
+        return args.seeds[:1]
+    return args.seeds[:args.seeds_at.get(size, len(args.seeds))]
+
+
+def sweeps(args: argparse.Namespace) -> list[Sweep]:
+    """The table as sweeps run one after another, in the order of ``--agents`` (the costliest
+    first) and, within an agent, of ``--sizes``: an agent's sizes with the same seeds are one
+    sweep, and consecutive agents with the same sizes and seeds share one. With one seed
+    list for everything, the whole table is one sweep."""
+    out: list[Sweep] = []
+    for agent in args.agents:
+        parts: list[Sweep] = []
+        for size in args.sizes:
+            seeds = seeds_for(args, agent, size)
+            if parts and parts[-1].seeds == seeds:
+                parts[-1].sizes.append(size)
+            else:
+                parts.append(Sweep([agent], [size], seeds))
+        if len(parts) == 1 and out and (out[-1].sizes, out[-1].seeds) == (parts[0].sizes, parts[0].seeds):
+            out[-1].agents.append(agent)
+        else:
+            out += parts
+    return out
+
+
+def sweep_jobs(args: argparse.Namespace, sweep: Sweep) -> list[Job]:
+    """The sweep's jobs in the order its sweep runs them (agents slowest, seeds fastest)."""
+    seeded = len(args.seeds) > 1
+    return [Job(agent, team, size, seed if seeded else None)
+            for agent, size, team, seed in itertools.product(sweep.agents, sweep.sizes, args.teams, sweep.seeds)]
+
+
+def sweep_arguments(args: argparse.Namespace, sweep: Sweep) -> list[str]:
+    """The sweep's command line, as ``adhoc-train -m`` takes it; agents vary slowest,
+    so the costliest jobs start first. A table of several seeds names each run's seed in
+    its directory."""
     arguments = [
-        "-m", f"agent={','.join(args.agents)}", f"world={','.join(map(str, args.sizes))}", f"team={','.join(args.teams)}",
-        f"seed={args.seed}", f"hydra.sweep.dir={args.runs}",
+        "-m", f"agent={','.join(sweep.agents)}", f"world={','.join(map(str, sweep.sizes))}", f"team={','.join(args.teams)}",
+        f"seed={','.join(map(str, sweep.seeds))}", f"hydra.sweep.dir={args.runs}",
     ]
+    if len(args.seeds) > 1:
+        arguments.append(f"hydra.sweep.subdir={SEEDED_SUBDIR}")
     if args.jobs > 1:
         arguments += ["hydra/launcher=parallel", f"hydra.launcher.n_jobs={args.jobs}"]
     return arguments + list(args.overrides)
@@ -247,7 +311,12 @@ def publish(args: argparse.Namespace, jobs: list[Job], sessions: Sessions, comma
         raise SystemExit("error: the report could not be written")
     table = {
         "command": command,
-        "seed": args.seed,
+        **({"seed": args.seeds[0]} if len(args.seeds) == 1 else {}),
+        "seeds": args.seeds,
+        "seeds_at": {str(size): count for size, count in args.seeds_at.items()},
+        "one_seed": args.one_seed,
+        "runs": [{"agent": j.agent, "team": j.team, "world": j.size, "seed": args.seeds[0] if j.seed is None else j.seed,
+                  "directory": j.directory(args.runs).name} for j in jobs],
         "jobs_side_by_side": args.jobs,
         "overrides": list(args.overrides),
         "wall_seconds": round(sessions.seconds, 1),
@@ -303,6 +372,35 @@ def check_choices(option: str, values: list[str], group: str) -> None:
             raise Refused(f"{option} {value} is not available: choose one of {', '.join(options)}")
 
 
+def seeds_option(args: argparse.Namespace) -> tuple[list[int], dict[int, int]]:
+    """The training seeds (``--seeds``, or ``--seed`` as one) and, from ``--seeds-at``, the
+    count of them each size runs with."""
+    if args.seed is not None and args.seeds is not None:
+        raise Refused("--seed and --seeds both given: give one (--seeds for several seeds)")
+    seeds = args.seeds or [0 if args.seed is None else args.seed]
+    twice = next((seed for i, seed in enumerate(seeds) if seed in seeds[:i]), None)
+    if twice is not None:
+        raise Refused(f"--seeds {twice} is given twice: each seed once")
+    counts = {}
+    for value in args.seeds_at:
+        size, _, count = value.partition("=")
+        if not (size.isdigit() and int(size) in args.sizes and count.isdigit() and 1 <= int(count) <= len(seeds)):
+            raise Refused(f"--seeds-at {value} is invalid: must be SIZE=COUNT with SIZE one of the --sizes "
+                          f"({', '.join(map(str, args.sizes))}) and COUNT from 1 to {len(seeds)} (the seeds given)")
+        counts[int(size)] = int(count)
+    return seeds, counts
+
+
+def options_then_overrides(argv: list[str]) -> list[str]:
+    """``argv`` with its overrides after ``--``, so that an option taking several values
+    (``--seeds 0 1 eval.episodes=10``) ends where the overrides begin."""
+    if "--" in argv:
+        return list(argv)
+    values_of = {"--runs", "--out"}  # a directory's name may hold "="
+    overrides = [i for i, arg in enumerate(argv) if OVERRIDE.match(arg) and (i == 0 or argv[i - 1] not in values_of)]
+    return [arg for i, arg in enumerate(argv) if i not in overrides] + ["--"] + [argv[i] for i in overrides]
+
+
 def parse(argv: list[str] | None) -> argparse.Namespace:
     """The options and overrides, each checked, the overrides for every job of the sweep
     as ``adhoc-train`` checks them; a bad one raises ``Refused``."""
@@ -311,24 +409,34 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
                         default=available_cores(), help="jobs side by side (default: the cores)")
     parser.add_argument("--runs", type=Path, default=Path("outputs/thesis-table"), help="the sweep directory")
     parser.add_argument("--out", type=Path, default=Path("results/thesis-table"), help="where the report goes")
-    parser.add_argument("--seed", type=checked("--seed", int, "an integer >= 0", lambda n: n >= 0), default=0)
+    parser.add_argument("--seed", type=checked("--seed", int, "an integer >= 0", lambda n: n >= 0), default=None,
+                        help="the training seed of every job (default 0); --seeds for several")
+    parser.add_argument("--seeds", nargs="+", type=checked("--seeds", int, "integers >= 0", lambda n: n >= 0),
+                        help="training seeds: every job runs with each")
+    parser.add_argument("--seeds-at", nargs="+", default=[], metavar="SIZE=COUNT",
+                        help="at world SIZE, only the first COUNT of --seeds")
+    parser.add_argument("--one-seed", nargs="+", default=[], metavar="AGENT",
+                        help="agents that run with the first of --seeds only (those that learn nothing)")
     parser.add_argument("--agents", nargs="+", default=list(AGENTS))
     parser.add_argument("--teams", nargs="+", default=list(TEAMS))
     parser.add_argument("--sizes", nargs="+", default=list(map(str, SIZES)))
     parser.add_argument("--every", type=checked("--every", float, "a number > 0", lambda x: x > 0), default=60.0,
                         help="seconds between status lines")
     parser.add_argument("overrides", nargs="*", help="key=value settings for every job")
-    args = parser.parse_args(argv)
+    args = parser.parse_args(options_then_overrides(sys.argv[1:] if argv is None else argv))
     check_choices("--agents", args.agents, "agent")
     check_choices("--teams", args.teams, "team")
     check_choices("--sizes", args.sizes, "world")
     args.sizes = [int(size) for size in args.sizes]  # the world configs are named by their size
+    check_choices("--one-seed", args.one_seed, "agent")
+    args.seeds, args.seeds_at = seeds_option(args)
     bad = [o for o in args.overrides if "=" not in o or o.startswith(("agent=", "team=", "world=", "seed=", "hydra."))]
     if bad:
         raise Refused(f"override {bad[0]!r} is invalid: give key=value settings; the agents, teams, sizes and seed "
                       "have their own options, and the directories are --runs and --out")
     try:
-        preflight(sweep_arguments(args))
+        for sweep in sweeps(args):
+            preflight(sweep_arguments(args, sweep))
     except (ConfigError, CheckpointError) as error:
         raise Refused(str(error)) from None
     return args
@@ -341,24 +449,33 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     command = shlex.join([*PROG.split(), *(sys.argv[1:] if argv is None else argv)])
-    jobs = [Job(a, t, s) for a, s, t in itertools.product(args.agents, args.sizes, args.teams)]
+    plan = sweeps(args)
+    jobs = [job for sweep in plan for job in sweep_jobs(args, sweep)]
     args.runs.mkdir(parents=True, exist_ok=True)  # only once every job's config has passed
     sessions = Sessions(args.runs, command)
     monitor = Monitor(jobs, args.runs)
-    print(f"{len(jobs)} jobs, {args.jobs} side by side, in {args.runs} (log: {args.runs / 'sweep.log'}); "
-          f"{len(monitor.reported)} already complete", flush=True)
-    with open(args.runs / "sweep.log", "ab") as log:
-        sweep = subprocess.Popen([sys.executable, "-m", "adhoc_torchrl.cli", *sweep_arguments(args)], stdout=log,
-                                 stderr=subprocess.STDOUT, start_new_session=True)
+    one_after_another = f" in {len(plan)} sweeps one after another" if len(plan) > 1 else ""
+    print(f"{len(jobs)} jobs, {args.jobs} side by side{one_after_another}, in {args.runs} "
+          f"(log: {args.runs / 'sweep.log'}); {len(monitor.reported)} already complete", flush=True)
+    process = None
     try:
         with sigterm_as_interrupt():
-            watch(sweep, monitor, sessions, args.every)
+            for sweep in plan:
+                if all(job.name in monitor.reported for job in sweep_jobs(args, sweep)):
+                    continue  # every job of it is complete
+                with open(args.runs / "sweep.log", "ab") as log:
+                    process = subprocess.Popen([sys.executable, "-m", "adhoc_torchrl.cli", *sweep_arguments(args, sweep)],
+                                               stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+                watch(process, monitor, sessions, args.every)
+                if process.returncode != 0:
+                    break
     except KeyboardInterrupt as interrupt:
-        os.killpg(sweep.pid, signal.SIGTERM)  # every job stops as on a cluster's pre-emption; checkpoints are kept
-        try:
-            sweep.wait(timeout=120)
-        except subprocess.TimeoutExpired:
-            os.killpg(sweep.pid, signal.SIGKILL)
+        if process is not None:
+            os.killpg(process.pid, signal.SIGTERM)  # every job stops as on a cluster's pre-emption; checkpoints are kept
+            try:
+                process.wait(timeout=120)
+            except subprocess.TimeoutExpired:
+                os.killpg(process.pid, signal.SIGKILL)
         sessions.tick()
         print(f"interrupted: run the same command again to continue ({monitor.line()})", file=sys.stderr)
         return 143 if isinstance(interrupt, Terminated) else 130
@@ -366,20 +483,21 @@ def main(argv: list[str] | None = None) -> int:
     for line in monitor.finished_since():
         print(line, flush=True)
     incomplete = [j.name for j in jobs if j.done_fraction(j.progress(args.runs)) < 1.0]
-    if sweep.returncode != 0 or incomplete:
+    status = 0 if process is None else process.returncode
+    if status != 0 or incomplete:
         tail = (args.runs / "sweep.log").read_text(errors="replace").strip().splitlines()[-5:]
-        print(f"error: the sweep stopped (exit {sweep.returncode}) with {len(incomplete)} jobs incomplete; "
+        print(f"error: the sweep stopped (exit {status}) with {len(incomplete)} jobs incomplete; "
               f"the end of {args.runs / 'sweep.log'}:\n  " + "\n  ".join(tail), file=sys.stderr)
-        return sweep.returncode or 1
+        return status or 1
     publish(args, jobs, sessions, command)
     return 0
 
 
-def watch(sweep: subprocess.Popen, monitor: Monitor, sessions: Sessions, every: float) -> None:
+def watch(process: subprocess.Popen, monitor: Monitor, sessions: Sessions, every: float) -> None:
     """Until the sweep ends: each job's scores as it completes, a status line every ``every`` seconds."""
     next_line = time.monotonic() + every
     next_look = 0.0  # every job's progress.json is read at most every FINISHED_SECONDS
-    while sweep.poll() is None:
+    while process.poll() is None:
         time.sleep(min(1.0, every))
         if time.monotonic() >= next_look:
             for line in monitor.finished_since():
