@@ -48,6 +48,12 @@ QUICK = ["--agents", "mcts", "handcoded", "random", "--sizes", "5", "--teams", "
     (["--seeds", "0", "1", "--seeds-at", "5"], "--seeds-at 5 is invalid"),
     (["--one-seed", "nobody"], "--one-seed nobody is not available: choose one of dqn, handcoded"),
     (["--seeds", "0", str(2**63)], f"seed={2**63} is invalid"),
+    (["--curve-checkpoints", "10", "200"], "--curve-checkpoints 200 is invalid: must be below the table's last "
+                                           "checkpoint (200, train.evaluate_after=[1, 50, 200])"),
+    (["--curve-checkpoints", "0"], "--curve-checkpoints=0 is invalid: must be integers >= 1"),
+    (["--curve-checkpoints", "2", "train.evaluate_after=[1,2]"], "--curve-checkpoints 2 is invalid"),
+    (["--curve-sizes", "7"], "--curve-sizes 7 is not available: choose one of 5, 10, 20"),
+    (["--curve-agents", "nobody"], "--curve-agents nobody is not available"),
 ])
 def test_a_bad_option_is_refused_in_one_line_and_writes_nothing(args, message, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
@@ -93,6 +99,19 @@ def test_seeds_per_size_and_one_seed_agents_are_sweeps_of_their_own_the_costlies
     assert len(jobs) == len(set(jobs)) == 2 * (2 + 3 + 3) + 2 * 3
     arguments = reproduce.sweep_arguments(args, reproduce.sweeps(args)[0])
     assert "seed=3,1" in arguments and f"hydra.sweep.subdir={reproduce.SEEDED_SUBDIR}" in arguments
+
+
+def test_curve_checkpoints_are_added_to_the_table_s_for_the_agents_and_sizes_chosen():
+    args = reproduce.parse(["--agents", "mcts", "dqn", "random", "--curve-checkpoints", "25", "10", "--curve-sizes",
+                            "10", "--one-seed", "random", "--seeds", "0", "1", "--teams", "greedy",
+                            "train.evaluate_after=[1,50]", "eval.episodes=5"])
+    plan = reproduce.sweeps(args)
+    assert [(s.agents, s.sizes, s.curve) for s in plan] == [
+        (["mcts"], [20], False), (["mcts"], [10], True), (["mcts"], [5], False), (["dqn"], [20], False),
+        (["dqn"], [10], True), (["dqn"], [5], False), (["random"], [20, 10, 5], False)]
+    curve, table = reproduce.sweep_arguments(args, plan[1]), reproduce.sweep_arguments(args, plan[0])
+    assert curve[-2:] == ["eval.episodes=5", "train.evaluate_after=[1,10,25,50]"]
+    assert table[-2:] == ["train.evaluate_after=[1,50]", "eval.episodes=5"]
 
 
 def test_every_training_seed_is_scored_on_the_same_start_states(tmp_path):

@@ -4,6 +4,7 @@ world sizes, evaluated after 1, 50 and 200 training episodes, then its report.
     adhoc-reproduce [--jobs 2] [--runs outputs/thesis-table] [--out results/thesis-table]
                     [--agents ...] [--teams ...] [--sizes ...]
                     [--seed N | --seeds N ...] [--seeds-at SIZE=COUNT ...] [--one-seed AGENT ...]
+                    [--curve-checkpoints EPISODES ... [--curve-agents ...] [--curve-sizes ...]]
                     [override ...]
 
 (or ``python -m adhoc_torchrl.experiment.reproduce``).
@@ -16,6 +17,8 @@ random handcoded``: those agents, which learn nothing, with the first seed only)
 run's directory naming its seed; jobs with other seeds are sweeps of their own, run one
 after another in the same directory, the costliest agents first. The evaluation start
 states depend on ``eval.seed`` alone, so every seed and agent is scored on the same ones.
+``--curve-checkpoints 10 25 100`` adds checkpoints for learning curves to the jobs of the
+``--curve-agents`` at the ``--curve-sizes`` (sweeps of their own too).
 
 While it runs, a line every ``--every`` seconds says how many jobs are complete, where
 the running ones are and about how long each has left, extrapolated from its own
@@ -49,7 +52,7 @@ from typing import Callable
 
 from adhoc_torchrl.cli import preflight
 from adhoc_torchrl.experiment.checkpoint import CheckpointError, Terminated, sigterm_as_interrupt
-from adhoc_torchrl.experiment.config import ConfigError, group_options
+from adhoc_torchrl.experiment.config import ConfigError, compose_config, group_options, override_key
 from adhoc_torchrl.machine import available_cores, machine_record
 
 PROG = "python -m adhoc_torchrl.experiment.reproduce"
@@ -110,6 +113,7 @@ class Sweep:
     agents: list[str]
     sizes: list[int]
     seeds: list[int]
+    curve: bool = False  # evaluated at the --curve-checkpoints too
 
 
 def seeds_for(args: argparse.Namespace, agent: str, size: int) -> list[int]:
@@ -122,19 +126,21 @@ def seeds_for(args: argparse.Namespace, agent: str, size: int) -> list[int]:
 
 def sweeps(args: argparse.Namespace) -> list[Sweep]:
     """The table as sweeps run one after another, in the order of ``--agents`` (the costliest
-    first) and, within an agent, of ``--sizes``: an agent's sizes with the same seeds are one
-    sweep, and consecutive agents with the same sizes and seeds share one. With one seed
-    list for everything, the whole table is one sweep."""
+    first) and, within an agent, of ``--sizes``: an agent's sizes with the same seeds (and
+    checkpoints) are one sweep, and consecutive agents with the same sizes, seeds and
+    checkpoints share one. With one seed list for everything, the whole table is one sweep."""
     out: list[Sweep] = []
     for agent in args.agents:
         parts: list[Sweep] = []
         for size in args.sizes:
             seeds = seeds_for(args, agent, size)
-            if parts and parts[-1].seeds == seeds:
+            curve = bool(args.curve_checkpoints) and agent in args.curve_agents and size in args.curve_sizes
+            if parts and (parts[-1].seeds, parts[-1].curve) == (seeds, curve):
                 parts[-1].sizes.append(size)
             else:
-                parts.append(Sweep([agent], [size], seeds))
-        if len(parts) == 1 and out and (out[-1].sizes, out[-1].seeds) == (parts[0].sizes, parts[0].seeds):
+                parts.append(Sweep([agent], [size], seeds, curve))
+        if len(parts) == 1 and out and (out[-1].sizes, out[-1].seeds, out[-1].curve) == (
+                parts[0].sizes, parts[0].seeds, parts[0].curve):
             out[-1].agents.append(agent)
         else:
             out += parts
@@ -151,7 +157,7 @@ def sweep_jobs(args: argparse.Namespace, sweep: Sweep) -> list[Job]:
 def sweep_arguments(args: argparse.Namespace, sweep: Sweep) -> list[str]:
     """The sweep's command line, as ``adhoc-train -m`` takes it; agents vary slowest,
     so the costliest jobs start first. A table of several seeds names each run's seed in
-    its directory."""
+    its directory; a sweep of the learning curves adds their checkpoints to the table's."""
     arguments = [
         "-m", f"agent={','.join(sweep.agents)}", f"world={','.join(map(str, sweep.sizes))}", f"team={','.join(args.teams)}",
         f"seed={','.join(map(str, sweep.seeds))}", f"hydra.sweep.dir={args.runs}",
@@ -160,7 +166,11 @@ def sweep_arguments(args: argparse.Namespace, sweep: Sweep) -> list[str]:
         arguments.append(f"hydra.sweep.subdir={SEEDED_SUBDIR}")
     if args.jobs > 1:
         arguments += ["hydra/launcher=parallel", f"hydra.launcher.n_jobs={args.jobs}"]
-    return arguments + list(args.overrides)
+    if not sweep.curve:
+        return arguments + list(args.overrides)
+    checkpoints = sorted({*args.checkpoints, *args.curve_checkpoints})
+    return arguments + [o for o in args.overrides if override_key(o) != "train.evaluate_after"] + [
+        f"train.evaluate_after=[{','.join(map(str, checkpoints))}]"]
 
 
 class Sessions:
@@ -315,6 +325,8 @@ def publish(args: argparse.Namespace, jobs: list[Job], sessions: Sessions, comma
         "seeds": args.seeds,
         "seeds_at": {str(size): count for size, count in args.seeds_at.items()},
         "one_seed": args.one_seed,
+        "curve_checkpoints": args.curve_checkpoints,
+        **({"curve_agents": args.curve_agents, "curve_sizes": args.curve_sizes} if args.curve_checkpoints else {}),
         "runs": [{"agent": j.agent, "team": j.team, "world": j.size, "seed": args.seeds[0] if j.seed is None else j.seed,
                   "directory": j.directory(args.runs).name} for j in jobs],
         "jobs_side_by_side": args.jobs,
@@ -401,6 +413,25 @@ def options_then_overrides(argv: list[str]) -> list[str]:
     return [arg for i, arg in enumerate(argv) if i not in overrides] + ["--"] + [argv[i] for i in overrides]
 
 
+def curve_option(args: argparse.Namespace) -> None:
+    """Check the learning curves' options and fill in their defaults, with the table's own
+    checkpoints (``train.evaluate_after`` as the overrides leave it) in ``args.checkpoints``."""
+    args.curve_agents = [a for a in args.agents if a not in args.one_seed] if args.curve_agents is None else args.curve_agents
+    check_choices("--curve-agents", args.curve_agents, "agent")
+    args.curve_sizes = args.sizes if args.curve_sizes is None else args.curve_sizes
+    check_choices("--curve-sizes", [str(size) for size in args.curve_sizes], "world")
+    args.curve_sizes = [int(size) for size in args.curve_sizes]
+    given = [o for o in args.overrides if "=" in o and override_key(o) == "train.evaluate_after"]
+    try:
+        args.checkpoints = sorted(compose_config(*given).train.evaluate_after)
+    except ConfigError as error:
+        raise Refused(str(error)) from None
+    late = [c for c in args.curve_checkpoints if c >= args.checkpoints[-1]]
+    if late:
+        raise Refused(f"--curve-checkpoints {late[0]} is invalid: must be below the table's last checkpoint "
+                      f"({args.checkpoints[-1]}, train.evaluate_after={args.checkpoints})")
+
+
 def parse(argv: list[str] | None) -> argparse.Namespace:
     """The options and overrides, each checked, the overrides for every job of the sweep
     as ``adhoc-train`` checks them; a bad one raises ``Refused``."""
@@ -417,6 +448,12 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
                         help="at world SIZE, only the first COUNT of --seeds")
     parser.add_argument("--one-seed", nargs="+", default=[], metavar="AGENT",
                         help="agents that run with the first of --seeds only (those that learn nothing)")
+    parser.add_argument("--curve-checkpoints", nargs="+", default=[], metavar="EPISODES",
+                        type=checked("--curve-checkpoints", int, "integers >= 1", lambda n: n >= 1),
+                        help="more checkpoints (training episodes) for the learning curves")
+    parser.add_argument("--curve-agents", nargs="+", metavar="AGENT",
+                        help="the agents evaluated at them (default: those not in --one-seed)")
+    parser.add_argument("--curve-sizes", nargs="+", metavar="SIZE", help="the world sizes (default: every one)")
     parser.add_argument("--agents", nargs="+", default=list(AGENTS))
     parser.add_argument("--teams", nargs="+", default=list(TEAMS))
     parser.add_argument("--sizes", nargs="+", default=list(map(str, SIZES)))
@@ -430,6 +467,7 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     args.sizes = [int(size) for size in args.sizes]  # the world configs are named by their size
     check_choices("--one-seed", args.one_seed, "agent")
     args.seeds, args.seeds_at = seeds_option(args)
+    curve_option(args)
     bad = [o for o in args.overrides if "=" not in o or o.startswith(("agent=", "team=", "world=", "seed=", "hydra."))]
     if bad:
         raise Refused(f"override {bad[0]!r} is invalid: give key=value settings; the agents, teams, sizes and seed "
