@@ -8,7 +8,7 @@ CONFIG = {"seed": 0, "threads": 1, "world": {"size": 5, "prey_can_stay": True}, 
           "logger": {"tensorboard": True}}
 
 
-def write_run(root, name, seed=0, means=(40.0, 20.0), episodes=20, agent="dqn", **changes):
+def write_run(root, name, seed=0, means=(40.0, 20.0), episodes=20, agent="dqn", team="greedy", **changes):
     """A results.json as a run writes it; ``changes`` maps dotted config keys to values."""
     config = copy.deepcopy(CONFIG)
     config["seed"] = seed
@@ -22,7 +22,7 @@ def write_run(root, name, seed=0, means=(40.0, 20.0), episodes=20, agent="dqn", 
     ]
     run = root / name
     run.mkdir(parents=True)
-    results = {"agent": agent, "team": "greedy", "world": 5, "seed": seed, "config": config, "evaluations": evaluations}
+    results = {"agent": agent, "team": team, "world": 5, "seed": seed, "config": config, "evaluations": evaluations}
     (run / "results.json").write_text(json.dumps(results))
 
 
@@ -32,8 +32,11 @@ def test_seeds_of_one_config_are_aggregated_and_kept_apart_in_the_csv(tmp_path):
     assert report([str(tmp_path)]) == 0
     rows = (tmp_path / "report.csv").read_text().splitlines()
     assert rows[0].split(",")[:6] == ["agent", "team", "world", "variant", "seed", "after_episodes"]
-    assert sorted(r.split(",")[4] for r in rows[1:]) == ["0", "0", "1", "1"]  # a row per seed and checkpoint
-    table = (tmp_path / "report.md").read_text()
+    assert rows[0].split(",")[-1] == "kind"
+    seeds = [r.split(",")[4] for r in rows[1:] if r.endswith(",seed")]
+    assert sorted(seeds) == ["0", "0", "1", "1"]  # a row per seed and checkpoint
+    assert sorted(r.rsplit(",", 1)[1] for r in rows[1:] if not r.endswith(",seed")) == ["iqm", "iqm", "mean", "mean"]
+    table = (tmp_path / "report.md").read_text().split("## Across seeds")[0]  # the thesis's table
     body = [line for line in table.splitlines() if line.startswith("| greedy")]
     assert len(body) == 1  # one experiment: one row
     # mean over seeds of the means, standard deviation across seeds (sqrt(8) = 2.8), the seed count
@@ -45,7 +48,8 @@ def test_runs_that_differ_in_a_setting_are_separate_rows_named_by_it(tmp_path):
     write_run(tmp_path, "b", means=(30.0, 10.0), **{"world.prey_can_stay": False})
     write_run(tmp_path, "c", seed=5, means=(41.0, 21.0), **{"logger.tensorboard": False})  # same experiment as "a"
     assert report([str(tmp_path)]) == 0
-    body = [line for line in (tmp_path / "report.md").read_text().splitlines() if line.startswith("| greedy")]
+    table = (tmp_path / "report.md").read_text().split("## Across seeds")[0]
+    body = [line for line in table.splitlines() if line.startswith("| greedy")]
     assert len(body) == 2
     assert any("world.prey_can_stay=False" in line and "30.0 [28.0, 32.0]" in line for line in body)
     assert any("world.prey_can_stay=True" in line and "n = 2 seeds" in line for line in body)

@@ -25,13 +25,14 @@ import math
 import sys
 from pathlib import Path
 
+from adhoc_torchrl.experiment import statistics
 from adhoc_torchrl.experiment.checkpoint import flat_config
 
 AGENT_ORDER = ["mcts", "mcts_true_team", "mcts_library", "plastic", "plastic_nn", "dqn", "handcoded", "random"]
 COLOURS = dict(zip(AGENT_ORDER, ["#1f77b4", "#17becf", "#9467bd", "#ff7f0e", "#2ca02c", "#d62728", "#7f7f7f", "#8c564b"]))
 HATCHES = ["", "//", "..", "xx"]
 COLUMNS = ["agent", "team", "world", "variant", "seed", "after_episodes", "mean", "low", "high", "capped", "episodes",
-           "confidence"]
+           "confidence", "kind"]  # kind: "seed" (a run's own t-interval), "mean" or "iqm" (across seeds, bootstrap CI)
 NOT_THE_EXPERIMENT = ("seed", "threads", "logger.")  # what may differ between the seeds of one experiment
 
 
@@ -61,7 +62,7 @@ def _read(path: Path) -> list[dict]:
         for evaluation in results["evaluations"]:
             row = {"agent": str(results["agent"]), "team": str(results["team"]), "world": int(results["world"]),
                    "seed": int(results.get("seed", 0)), "after_episodes": int(evaluation["after_episodes"]),
-                   "config": config}
+                   "config": config, "kind": "seed"}
             for key in ("mean", "low", "high"):
                 row[key] = float(evaluation[key])
             row["capped"], row["episodes"] = int(evaluation["capped"]), int(evaluation["episodes"])
@@ -198,19 +199,32 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="adhoc-report", description=__doc__.splitlines()[0])
     parser.add_argument("multirun", type=Path, help="a multirun (or any) directory holding results.json files")
     parser.add_argument("--out", type=Path, default=None, help="where to write (default: the multirun directory)")
+    parser.add_argument("--pairs", nargs="+", default=[], metavar="X:Y",
+                        help="agent pairs for the probability of improvement, beyond mcts against handcoded, dqn, plastic_nn")
+    parser.add_argument("--bootstrap-seed", type=int, default=0, help="the seed of every bootstrap (default 0)")
+    parser.add_argument("--reps", type=int, default=statistics.REPS, help=f"bootstrap resamples (default {statistics.REPS})")
     args = parser.parse_args(argv)
     try:
         if not args.multirun.is_dir():
             raise ReportError(f"{args.multirun} is not a directory")
+        pairs = [tuple(pair.split(":")) for pair in args.pairs]
+        bad = next((p for p, split in zip(args.pairs, pairs) if len(split) != 2 or not all(split)), None)
+        if bad is not None:
+            raise ReportError(f"--pairs {bad} is invalid: must be X:Y, two agent names")
+        if args.reps < 1:
+            raise ReportError(f"--reps {args.reps} is invalid: must be an integer >= 1")
+        if args.bootstrap_seed < 0:
+            raise ReportError(f"--bootstrap-seed {args.bootstrap_seed} is invalid: must be an integer >= 0")
         rows = collect(args.multirun)
     except ReportError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     out = args.out or args.multirun
     out.mkdir(parents=True, exist_ok=True)
-    write_csv(rows, out / "report.csv")
     summary = aggregate(rows)
-    table = markdown(summary)
+    across_seeds, aggregate_rows = statistics.seed_section(rows, out, COLOURS, pairs, args.bootstrap_seed, args.reps)
+    write_csv(rows + aggregate_rows, out / "report.csv")
+    table = markdown(summary) + across_seeds
     (out / "report.md").write_text(table)
     written = charts(summary, out)
     print(table)

@@ -1,0 +1,328 @@
+"""Statistics over training seeds with rliable (Agarwal et al., 2021): per cell the mean and
+the interquartile mean (IQM) across seeds of each seed's mean steps to capture, scores
+normalised between ``random`` (0) and ``plastic`` (1) aggregated across cells, and the
+probability that one agent improves on another, each with a stratified bootstrap CI.
+
+Steps to capture are lower-is-better while rliable's scores are higher-is-better: the
+per-cell estimates are of the steps themselves (the mean and the IQM do not depend on the
+direction), the normalised score is ``(random - x) / (random - plastic)`` (higher is
+better), and the probability of improvement compares negated steps, so ``P(X > Y)`` is the
+probability that X captures in fewer steps. The bootstrap draws from numpy's global stream
+(rliable's resampling does), which is seeded for each estimate and then restored: the same
+results give the same report.
+"""
+from __future__ import annotations
+
+import warnings
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterator
+
+import numpy as np
+from scipy import stats
+
+CONFIDENCE = 0.95
+REPS = 2000  # bootstrap resamples per estimate
+NORMALISERS = ("random", "plastic")  # the scores 0 and 1
+PAIRS = (("mcts", "handcoded"), ("mcts", "dqn"), ("mcts", "plastic_nn"))  # the default improvement pairs
+
+
+@dataclass
+class Estimate:
+    """A point estimate with its bootstrap interval, from ``n`` runs."""
+
+    point: float
+    low: float
+    high: float
+    n: int
+
+    def __str__(self) -> str:
+        return f"{self.point:.2f} [{self.low:.2f}, {self.high:.2f}]"
+
+
+@contextmanager
+def seeded(seed: int) -> Iterator[None]:
+    """numpy's global stream seeded with ``seed`` inside, as it was outside."""
+    state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        yield
+    finally:
+        np.random.set_state(state)
+
+
+def interval_estimates(scores: np.ndarray | list[np.ndarray], func: Callable[..., np.ndarray], seed: int,
+                       reps: int = REPS) -> tuple[np.ndarray, np.ndarray]:
+    """rliable's ``get_interval_estimates`` of one score set (a runs x tasks matrix, or a list of
+    arrays resampled independently), seeded: the point estimates and their [2, k] intervals."""
+    from rliable import library
+
+    with seeded(seed), warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # arch's notes on degenerate resamples (one seed, ties)
+        points, intervals = library.get_interval_estimates(
+            {"x": scores}, func, reps=reps, confidence_interval_size=CONFIDENCE,
+            random_state=np.random.RandomState(seed))
+    return np.atleast_1d(points["x"]), np.asarray(intervals["x"]).reshape(2, -1)
+
+
+def _per_task_mean_and_iqm(scores: np.ndarray) -> np.ndarray:
+    """Each column's mean, then each column's IQM (rliable's ``aggregate_iqm`` of that column)."""
+    return np.concatenate([scores.mean(axis=0), stats.trim_mean(scores, proportiontocut=0.25, axis=0)])
+
+
+def cell_estimates(means: dict[tuple, list[float]], seed: int, reps: int = REPS) -> dict[tuple, dict[str, Estimate]]:
+    """For each cell (any key) with more than one seed: the ``mean`` and ``iqm`` across its
+    seeds' mean steps, with stratified bootstrap CIs. Cells with the same seed count are one
+    runs x cells matrix, each column resampled over its own runs."""
+    out: dict[tuple, dict[str, Estimate]] = {}
+    by_count: dict[int, list[tuple]] = {}
+    for key, values in means.items():
+        if len(values) > 1:
+            by_count.setdefault(len(values), []).append(key)
+    for count, keys in sorted(by_count.items()):
+        matrix = np.array([means[key] for key in keys], dtype=float).T  # runs x cells
+        points, intervals = interval_estimates(matrix, _per_task_mean_and_iqm, seed, reps)
+        for j, key in enumerate(keys):
+            out[key] = {name: Estimate(float(points[i]), float(intervals[0, i]), float(intervals[1, i]), count)
+                        for name, i in (("mean", j), ("iqm", len(keys) + j))}
+    return out
+
+
+def normalised(steps: float, random: float, plastic: float) -> float:
+    """``steps`` on the scale where ``random`` scores 0 and ``plastic`` 1 (fewer steps: higher)."""
+    return (random - steps) / (random - plastic)
+
+
+def _iqm_and_mean(*tasks: np.ndarray) -> np.ndarray:
+    """The IQM over every run of every task, and the mean of the tasks' means (rliable's
+    ``aggregate_iqm`` and ``aggregate_mean`` where each task has its own run count)."""
+    from rliable import metrics
+
+    return np.array([metrics.aggregate_iqm(np.concatenate(tasks)), np.mean([task.mean() for task in tasks])])
+
+
+def aggregate(tasks: list[np.ndarray], seed: int, reps: int = REPS) -> dict[str, Estimate]:
+    """The ``iqm`` and ``mean`` of normalised scores across tasks (one array of runs each),
+    with stratified bootstrap CIs; every task keeps its runs in every resample."""
+    points, intervals = interval_estimates([np.asarray(t, dtype=float) for t in tasks], _iqm_and_mean, seed, reps)
+    n = sum(len(t) for t in tasks)
+    return {name: Estimate(float(points[i]), float(intervals[0, i]), float(intervals[1, i]), n)
+            for i, name in enumerate(("iqm", "mean"))}
+
+
+def _improvement(*pairs: np.ndarray) -> np.ndarray:
+    """rliable's ``probability_of_improvement`` of X over Y, for X's and Y's runs given task by
+    task (x_1, y_1, x_2, y_2, ...): P(X > Y) averaged over the tasks."""
+    from rliable import metrics
+
+    return np.array([np.mean([metrics.probability_of_improvement(x[:, None], y[:, None])
+                              for x, y in zip(pairs[::2], pairs[1::2])])])
+
+
+def improvement(x_tasks: list[list[float]], y_tasks: list[list[float]], seed: int, reps: int = REPS) -> Estimate:
+    """The probability that X takes fewer steps to capture than Y on a task (X's and Y's seeds'
+    mean steps, task by task), averaged over the tasks, with a stratified bootstrap CI."""
+    arrays = [-np.asarray(runs, dtype=float) for pair in zip(x_tasks, y_tasks) for runs in pair]
+    points, intervals = interval_estimates(arrays, _improvement, seed, reps)
+    return Estimate(float(points[0]), float(intervals[0, 0]), float(intervals[1, 0]),
+                    max(len(runs) for runs in x_tasks + y_tasks))  # an interval where some task has seeds to resample
+
+
+def aggregate_figure(estimates: dict[str, dict[str, Estimate]], colours: dict[str, str], title: str, path: Path) -> Path:
+    """rliable's interval plot of the IQM and mean normalised score per agent."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from rliable import plot_utils
+
+    names = list(estimates)
+    points = {a: np.array([estimates[a]["iqm"].point, estimates[a]["mean"].point]) for a in names}
+    intervals = {a: np.array([[estimates[a][m].low for m in ("iqm", "mean")],
+                              [estimates[a][m].high for m in ("iqm", "mean")]]) for a in names}
+    fig, _ = plot_utils.plot_interval_estimates(points, intervals, metric_names=["IQM", "Mean"], algorithms=names,
+                                                colors={a: colours.get(a.split()[0], "#333333") for a in names},
+                                                xlabel="normalised score (random 0, plastic 1)", xlabel_y_coordinate=-0.3,
+                                                row_height=0.5)
+    fig.suptitle(title, y=1.0 + 0.6 / len(names), fontsize="large")
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def improvement_figure(estimates: dict[tuple[str, str], Estimate], title: str, path: Path) -> Path:
+    """rliable's probability-of-improvement plot: one bar per (X, Y) pair."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from rliable import plot_utils
+
+    points = {f"{x},{y}": e.point for (x, y), e in estimates.items()}
+    intervals = {f"{x},{y}": np.array([e.low, e.high]) for (x, y), e in estimates.items()}
+    ax = plot_utils.plot_probability_of_improvement(points, intervals, figsize=(5, 0.6 + 0.5 * len(points)),
+                                                   xticks=[0, 0.25, 0.5, 0.75, 1], xlabel="P(X takes fewer steps than Y)")
+    ax.set_title(title, fontsize="medium")
+    ax.figure.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(ax.figure)
+    return path
+
+
+def _label(agent: str, variant: str) -> str:
+    return f"{agent} {variant}" if variant else agent
+
+
+def _ci(e: Estimate) -> str:
+    return f"{e.point:.2f} [{e.low:.2f}, {e.high:.2f}]" if e.n > 1 else f"{e.point:.2f} (one run: no interval)"
+
+
+def seed_section(rows: list[dict], out: Path, colours: dict[str, str], pairs: list[tuple[str, str]] | None = None,
+                 seed: int = 0, reps: int = REPS) -> tuple[str, list[dict]]:
+    """The report's statistics over seeds, where a cell has more than one: its markdown (with
+    the figures it writes to ``out``) and the CSV's aggregate rows. ``rows`` are the report's
+    (one per run and checkpoint); nothing where every cell has one seed."""
+    cells: dict[tuple, list[dict]] = {}
+    for r in rows:
+        cells.setdefault((r["agent"], r["team"], r["world"], r["variant"], r["after_episodes"]), []).append(r)
+    if all(len(runs) == 1 for runs in cells.values()):
+        return "", []
+    level = f"{CONFIDENCE:.0%}"
+    estimates = cell_estimates({key: [r["mean"] for r in runs] for key, runs in cells.items()}, seed, reps)
+    lines = ["", "## Across seeds", "",
+             f"Per cell and checkpoint with more than one seed: the mean and the interquartile mean (IQM) across "
+             f"seeds of each seed's mean steps to capture (lower is better), each with a {level} stratified "
+             f"bootstrap CI ({reps} resamples, rliable). Each seed's own t-interval is in report.csv.", "",
+             "| team | world | agent | variant | after | seeds | mean | IQM |", "| --- | ---: | --- | --- | ---: | ---: | ---: | ---: |"]
+    csv_rows = []
+    in_order = dict.fromkeys((r["agent"], r["team"], r["world"], r["variant"], r["after_episodes"]) for r in rows)
+    for key in (k for k in in_order if k in estimates):
+        agent, team, world, variant, after = key
+        e = estimates[key]
+        lines.append(f"| {team} | {world} | {agent} | {variant or '-'} | {after} | {e['mean'].n} | {e['mean']} | {e['iqm']} |")
+        runs = cells[key]
+        for kind in ("mean", "iqm"):
+            csv_rows.append({"agent": agent, "team": team, "world": world, "variant": variant, "seed": "",
+                             "after_episodes": after, "mean": e[kind].point, "low": e[kind].low, "high": e[kind].high,
+                             "capped": sum(r["capped"] for r in runs), "episodes": sum(r["episodes"] for r in runs),
+                             "confidence": CONFIDENCE, "kind": kind})
+    curves = curve_figures(cells, estimates, out, colours)
+    lines += ["", f"Learning curves: {', '.join(p.name for p in curves)} (the mean over seeds against training "
+              f"episodes, the band its {level} bootstrap CI; an agent of one seed is a dashed line)."]
+    lines += normalised_section(cells, out, colours, seed, reps)
+    lines += improvement_section(cells, out, pairs, seed, reps)
+    return "\n".join(lines) + "\n", csv_rows
+
+
+def _task_runs(cells: dict[tuple, list[dict]], agent: str, team: str, world: int, after: int) -> list[list[dict]]:
+    """The runs of ``agent`` at (team, world, checkpoint), one list per variant."""
+    return [runs for (a, t, w, _, c), runs in cells.items() if (a, t, w, c) == (agent, team, world, after)]
+
+
+def normalised_section(cells: dict[tuple, list[dict]], out: Path, colours: dict[str, str], seed: int,
+                       reps: int) -> list[str]:
+    """Per agent and checkpoint, the IQM and mean across (team, world) tasks of the normalised
+    scores of its seeds, with the figure per checkpoint."""
+    tasks: dict[tuple[str, int], list[np.ndarray]] = {}
+    for (agent, team, world, variant, after), runs in cells.items():
+        if agent in NORMALISERS:
+            continue
+        bounds = [_task_runs(cells, name, team, world, after) for name in NORMALISERS]
+        if any(len(b) != 1 for b in bounds):  # not run there, or in several variants
+            continue
+        random, plastic = (float(np.mean([r["mean"] for r in b[0]])) for b in bounds)
+        if random == plastic:
+            continue
+        scores = np.array([normalised(r["mean"], random, plastic) for r in runs])
+        tasks.setdefault((_label(agent, variant), after), []).append(scores)
+    lines = ["", "### Normalised across cells", ""]
+    if not tasks:
+        return lines + ["No agent shares a team, world and checkpoint with one variant of both random and plastic: "
+                        "nothing to normalise by."]
+    lines += [f"Each seed's mean steps as `(random - x) / (random - plastic)` with the random and plastic means "
+              f"(over their seeds) of the same team, world and checkpoint: random scores 0, plastic 1, higher is "
+              f"better. The IQM is over every run of every (team, world) task, the mean over the tasks' means; "
+              f"{CONFIDENCE:.0%} stratified bootstrap CIs, each task keeping its runs. Figures: aggregate_<after>.png.",
+              "", "| agent | after | tasks | runs | IQM | mean |", "| --- | ---: | ---: | ---: | ---: | ---: |"]
+    by_checkpoint: dict[int, dict[str, dict[str, Estimate]]] = {}
+    for (label, after), scores in tasks.items():
+        e = aggregate(scores, seed, reps)
+        by_checkpoint.setdefault(after, {})[label] = e
+        lines.append(f"| {label} | {after} | {len(scores)} | {e['iqm'].n} | {_ci(e['iqm'])} | {_ci(e['mean'])} |")
+    for after, estimates in sorted(by_checkpoint.items()):
+        aggregate_figure(estimates, colours, f"normalised score after {after} training episodes",
+                         out / f"aggregate_{after}.png")
+    return lines
+
+
+def improvement_section(cells: dict[tuple, list[dict]], out: Path, pairs: list[tuple[str, str]] | None, seed: int,
+                        reps: int) -> list[str]:
+    """The probability of improvement of each pair (the default ``PAIRS`` of agents present,
+    then ``pairs``) at each checkpoint both have, over the (team, world) tasks both ran."""
+    agents = {key[0] for key in cells}
+    wanted = list(dict.fromkeys([p for p in PAIRS if set(p) <= agents] + list(pairs or [])))
+    lines = ["", "### Probability of improvement", ""]
+    found: dict[int, dict[tuple[str, str], Estimate]] = {}
+    table = []
+    for x, y in wanted:
+        for after in sorted({key[4] for key in cells if key[0] == x}):
+            x_tasks, y_tasks = [], []
+            for team, world in sorted({(k[1], k[2]) for k in cells if k[0] == x and k[4] == after}):
+                xs, ys = _task_runs(cells, x, team, world, after), _task_runs(cells, y, team, world, after)
+                if len(xs) == 1 and len(ys) == 1:
+                    x_tasks.append([r["mean"] for r in xs[0]])
+                    y_tasks.append([r["mean"] for r in ys[0]])
+            if x_tasks:
+                e = improvement(x_tasks, y_tasks, seed, reps)
+                found.setdefault(after, {})[(x, y)] = e
+                table.append(f"| {x} | {y} | {after} | {len(x_tasks)} | {_ci(e)} |")
+    if not table:
+        return lines + ["No pair of agents given or by default (mcts against handcoded, dqn, plastic_nn) ran the "
+                        "same tasks."]
+    lines += [f"P(X takes fewer steps to capture than Y): on each (team, world) task the chance that a seed of X "
+              f"beats a seed of Y (rliable's Mann-Whitney form, ties count half), averaged over the tasks both "
+              f"ran; 0.5 is a draw. {CONFIDENCE:.0%} stratified bootstrap CIs over each agent's seeds. "
+              f"Figures: improvement_<after>.png.", "",
+              "| X | Y | after | tasks | P(X better) |", "| --- | --- | ---: | ---: | ---: |", *table]
+    for after, estimates in sorted(found.items()):
+        improvement_figure(estimates, f"after {after} training episodes", out / f"improvement_{after}.png")
+    return lines
+
+
+def curve_figures(cells: dict[tuple, list[dict]], estimates: dict[tuple, dict[str, Estimate]], out: Path,
+                  colours: dict[str, str]) -> list[Path]:
+    """Per (team, world): each agent's mean steps to capture over its seeds against training
+    episodes, with the bootstrap CI of that mean as a band (one seed: its own mean, dashed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    for team, world in sorted({(key[1], key[2]) for key in cells}):
+        fig, ax = plt.subplots(figsize=(5.5, 3.6))
+        lines = dict.fromkeys((a, v) for a, t, w, v, _ in cells if (t, w) == (team, world))
+        for agent, variant in lines:
+            keys = sorted((k for k in cells if (k[0], k[1], k[2], k[3]) == (agent, team, world, variant)), key=lambda k: k[4])
+            xs = [k[4] for k in keys]
+            means = [estimates[k]["mean"].point if k in estimates else cells[k][0]["mean"] for k in keys]
+            seeds = max(len(cells[k]) for k in keys)
+            colour = colours.get(agent)
+            ax.plot(xs, means, marker="o", markersize=3, color=colour, linestyle="-" if seeds > 1 else "--",
+                    label=f"{_label(agent, variant)} (n = {seeds})")
+            banded = [k for k in keys if k in estimates]
+            if banded:
+                ax.fill_between([k[4] for k in banded], [estimates[k]["mean"].low for k in banded],
+                                [estimates[k]["mean"].high for k in banded], color=colour, alpha=0.2, linewidth=0)
+        ax.set_xscale("log")
+        ax.set_xlabel("training episodes")
+        ax.set_ylabel("mean steps to capture")
+        ax.set_title(f"{team} teammates, {world}x{world} world\nband: {CONFIDENCE:.0%} bootstrap CI of the mean over seeds",
+                     fontsize="small")
+        ax.legend(fontsize="x-small")
+        fig.tight_layout()
+        path = out / f"curve_{team}_{world}.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        written.append(path)
+    return written

@@ -1,0 +1,132 @@
+"""The report's statistics over seeds (adhoc_torchrl/experiment/statistics.py), on results
+trees of runs with known means: the estimates are rliable's and numpy's, the normalisation
+puts random at 0 and plastic at 1, the probability of improvement tells a better agent from a
+copy, the bootstrap is seeded, and a report of one seed per cell has none of it."""
+import csv
+
+import numpy as np
+import pytest
+from rliable import library, metrics
+from scipy import stats
+
+from adhoc_torchrl.experiment import statistics
+from adhoc_torchrl.experiment.report import main as report
+from test_report import write_run
+
+@pytest.fixture(autouse=True)
+def few_resamples(monkeypatch):
+    """Fewer resamples where the intervals' precision is not what a test checks."""
+    monkeypatch.setattr(statistics, "REPS", 300)
+
+
+MCTS = [(10.0, 8.0), (11.0, 9.0), (12.0, 7.0), (13.0, 6.0), (40.0, 30.0)]  # seed 4 an outlier: the IQM leaves it out
+
+
+def write_table(root, teams=("greedy",)):
+    """mcts with five seeds, dqn with three, random and plastic with one, per team."""
+    for team in teams:
+        for seed, means in enumerate(MCTS):
+            write_run(root, f"mcts_{team}_{seed}", seed=seed, means=means, agent="mcts", team=team)
+        for seed, means in enumerate([(30.0, 20.0), (32.0, 22.0), (31.0, 24.0)]):
+            write_run(root, f"dqn_{team}_{seed}", seed=seed, means=means, agent="dqn", team=team)
+        write_run(root, f"random_{team}", means=(50.0, 50.0), agent="random", team=team)
+        write_run(root, f"plastic_{team}", means=(10.0, 6.0), agent="plastic", team=team)
+
+
+def aggregate_rows(root):
+    with (root / "report.csv").open() as f:
+        return {(r["agent"], r["team"], int(r["after_episodes"]), r["kind"]): r for r in csv.DictReader(f)
+                if r["kind"] != "seed"}
+
+
+def test_a_cell_s_mean_and_iqm_across_seeds_are_rliable_s_with_their_bootstrap_intervals(tmp_path):
+    write_table(tmp_path)
+    assert report([str(tmp_path), "--reps", "2000"]) == 0
+    rows = aggregate_rows(tmp_path)
+    for c, after in enumerate((1, 50)):
+        means = np.array([m[c] for m in MCTS])
+        direct = {"mean": np.mean, "iqm": lambda x: stats.trim_mean(x, 0.25)}
+        for kind, func in direct.items():
+            row = rows[("mcts", "greedy", after, kind)]
+            assert float(row["mean"]) == pytest.approx(func(means))
+            np.random.seed(7)
+            _, interval = library.get_interval_estimates({"x": means[:, None]}, lambda s: np.array([func(s[:, 0])]),
+                                                         reps=2000)
+            low, high = interval["x"][:, 0]
+            width = high - low
+            assert float(row["low"]) == pytest.approx(low, abs=0.15 * width)
+            assert float(row["high"]) == pytest.approx(high, abs=0.15 * width)
+            assert row["seed"] == "" and float(row["confidence"]) == 0.95
+    assert float(rows[("mcts", "greedy", 1, "iqm")]["mean"]) == pytest.approx(12.0)  # 11, 12, 13
+    assert ("random", "greedy", 1, "mean") not in rows  # one seed: no aggregate row
+    table = (tmp_path / "report.md").read_text()
+    assert "| greedy | 5 | mcts | - | 1 | 5 | 17.20 [" in table and "| greedy | 5 | dqn | - | 50 | 3 | 22.00 [" in table
+    assert "Learning curves: curve_greedy_5.png" in table and (tmp_path / "curve_greedy_5.png").stat().st_size > 0
+
+
+def test_normalised_scores_put_random_at_0_and_plastic_at_1_and_aggregate_as_rliable_does(tmp_path):
+    assert statistics.normalised(50.0, 50.0, 10.0) == 0.0 and statistics.normalised(10.0, 50.0, 10.0) == 1.0
+    write_table(tmp_path, teams=("greedy", "aware"))
+    write_run(tmp_path, "as_random", means=(50.0, 50.0), agent="handcoded")
+    write_run(tmp_path, "as_plastic", means=(10.0, 6.0), agent="handcoded", team="aware")
+    assert report([str(tmp_path)]) == 0
+    table = (tmp_path / "report.md").read_text()
+    assert "| handcoded | 1 | 2 | 2 | 0.50 [" in table  # 0 on greedy, 1 on aware: IQM and mean 0.5
+    tasks = [np.array([(50.0 - m[0]) / 40.0 for m in MCTS])] * 2
+    iqm, mean = metrics.aggregate_iqm(np.concatenate(tasks)), np.mean([t.mean() for t in tasks])
+    assert f"| mcts | 1 | 2 | 10 | {iqm:.2f} [" in table and f"] | {mean:.2f} [" in table.split("| mcts | 1 | 2 | 10 |")[1]
+    estimate = statistics.aggregate(tasks, seed=0)
+    assert estimate["iqm"].point == pytest.approx(iqm) and estimate["mean"].point == pytest.approx(mean)
+    assert estimate["iqm"].low <= iqm <= estimate["iqm"].high
+    assert (tmp_path / "aggregate_1.png").stat().st_size > 0 and (tmp_path / "aggregate_50.png").exists()
+
+
+def test_a_clearly_better_agent_improves_with_probability_near_1_and_a_copy_with_one_half(tmp_path):
+    better = statistics.improvement([[5.0, 6.0, 7.0]], [[30.0, 31.0, 32.0]], seed=0)
+    assert better.point == 1.0 and better.low > 0.9
+    assert statistics.improvement([[30.0, 31.0, 32.0]], [[5.0, 6.0, 7.0]], seed=0).point == 0.0
+    copy = statistics.improvement([[5.0, 9.0, 7.0], [1.0, 2.0]], [[5.0, 9.0, 7.0], [1.0, 2.0]], seed=0)
+    assert copy.point == 0.5 and copy.low < 0.5 < copy.high
+    write_table(tmp_path)
+    assert report([str(tmp_path), "--pairs", "dqn:mcts", "mcts:mcts"]) == 0
+    table = (tmp_path / "report.md").read_text()
+    # four of the five mcts seeds take fewer steps than each dqn seed, the outlier more: 12 of 15 pairs
+    assert "| mcts | dqn | 50 | 1 | 0.80 [" in table and "| dqn | mcts | 50 | 1 | 0.20 [" in table
+    assert "| mcts | mcts | 1 | 1 | 0.50 [" in table
+    assert "| mcts | plastic_nn |" not in table  # not run: not compared
+    assert (tmp_path / "improvement_50.png").exists()
+
+
+def test_the_bootstrap_is_seeded_same_results_same_report(tmp_path):
+    write_table(tmp_path)
+    assert report([str(tmp_path), "--out", str(tmp_path / "a")]) == 0
+    np.random.seed(123)  # the global stream before the report does not matter
+    assert report([str(tmp_path), "--out", str(tmp_path / "b")]) == 0
+    assert (tmp_path / "a" / "report.md").read_text() == (tmp_path / "b" / "report.md").read_text()
+    assert (tmp_path / "a" / "report.csv").read_text() == (tmp_path / "b" / "report.csv").read_text()
+    assert report([str(tmp_path), "--out", str(tmp_path / "c"), "--bootstrap-seed", "1"]) == 0
+    assert (tmp_path / "a" / "report.md").read_text() != (tmp_path / "c" / "report.md").read_text()
+
+
+def test_one_seed_per_cell_keeps_the_report_as_it_was(tmp_path):
+    write_run(tmp_path, "mcts", agent="mcts")
+    write_run(tmp_path, "random", agent="random", means=(50.0, 50.0))
+    write_run(tmp_path, "plastic", agent="plastic", means=(10.0, 6.0))
+    assert report([str(tmp_path)]) == 0
+    table = (tmp_path / "report.md").read_text()
+    assert "Across seeds" not in table and "| greedy | 5 | mcts | - | 40.0 [38.0, 42.0] (1) | 20.0 [18.0, 22.0] (1) |" in table
+    with (tmp_path / "report.csv").open() as f:
+        assert {r["kind"] for r in csv.DictReader(f)} == {"seed"}
+    assert not [p for pattern in ("aggregate_*", "improvement_*", "curve_*") for p in tmp_path.glob(pattern)]
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--pairs", "mcts"], "--pairs mcts is invalid: must be X:Y, two agent names"),
+    (["--reps", "0"], "--reps 0 is invalid: must be an integer >= 1"),
+    (["--bootstrap-seed", "-1"], "--bootstrap-seed -1 is invalid: must be an integer >= 0"),
+])
+def test_a_bad_statistics_option_is_refused_in_one_line(args, message, tmp_path, capsys):
+    write_table(tmp_path)
+    assert report([str(tmp_path), "--out", str(tmp_path / "out"), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == f"error: {message}" and not (tmp_path / "out").exists()
