@@ -127,7 +127,7 @@ def test_several_seeds_run_apart_are_published_and_a_lost_run_is_run_again(tmp_p
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("PYTHONPATH", str(ROOT))
     args = ["--runs", "runs", "--out", "out", "--agents", "random", "handcoded", "--sizes", "5", "--teams", "greedy",
-            "--jobs", "1", "--seeds", "0", "1", "--one-seed", "handcoded", *SMALL]
+            "--jobs", "1", "--seeds", "0", "1", "--one-seed", "handcoded", "--curve-checkpoints", "2", *SMALL]
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "3 jobs, 1 side by side in 2 sweeps one after another" in out
@@ -138,11 +138,17 @@ def test_several_seeds_run_apart_are_published_and_a_lost_run_is_run_again(tmp_p
     results = [json.loads((runs / name / "results.json").read_text()) for name in ("0_random_greedy_5_seed0",
                                                                                    "1_random_greedy_5_seed1")]
     assert [r["seed"] for r in results] == [0, 1]
+    assert [e["after_episodes"] for e in results[0]["evaluations"]] == [1, 2, 3]  # a curve checkpoint added
+    handcoded = json.loads((runs / "0_handcoded_greedy_5_seed0" / "results.json").read_text())
+    assert [e["after_episodes"] for e in handcoded["evaluations"]] == [1, 3]  # --one-seed: not a curve agent
     assert results[0]["evaluations"][0]["steps"] != results[1]["evaluations"][0]["steps"]
     table = json.loads((tmp_path / "out" / "table.json").read_text())
     assert table["seeds"] == [0, 1] and table["one_seed"] == ["handcoded"] and "seed" not in table
+    assert table["curve_checkpoints"] == [2] and table["curve_agents"] == ["random"]
     assert sorted((r["agent"], r["seed"]) for r in table["runs"]) == [("handcoded", 0), ("random", 0), ("random", 1)]
-    assert "n = 2 seeds" in (tmp_path / "out" / "report.md").read_text()
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "n = 2 seeds" in report and "| greedy | 5 | random | - | 2 | 2 |" in report
+    assert (tmp_path / "out" / "curve_greedy_5.png").exists()
 
     kept = (tmp_path / "runs" / "0_random_greedy_5_seed0" / "results.json").read_bytes()
     shutil.rmtree(tmp_path / "runs" / "1_random_greedy_5_seed1")
@@ -192,15 +198,21 @@ def test_the_status_line_estimates_each_running_job_and_counts_a_stalled_one_as_
 
 
 @pytest.mark.slow
-def test_an_interrupted_table_continues_and_is_published(tmp_path):
+@pytest.mark.parametrize("extra, runs", [
+    ([], ["0_mcts_greedy_5", "1_handcoded_greedy_5", "2_random_greedy_5"]),
+    (["--seeds", "0", "1", "--one-seed", "handcoded", "random"],
+     ["0_handcoded_greedy_5_seed0", "0_mcts_greedy_5_seed0", "1_mcts_greedy_5_seed1", "1_random_greedy_5_seed0"]),
+], ids=["one seed", "two seeds"])
+def test_an_interrupted_table_continues_and_is_published(extra, runs, tmp_path):
     def start(*args: str) -> subprocess.Popen:
         env = {**os.environ, "PYTHONPATH": str(ROOT)}
         return subprocess.Popen([sys.executable, "-m", "adhoc_torchrl.experiment.reproduce", "--runs", "runs", "--out",
                                  "out", *args], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True)
 
-    first = start(*QUICK)
-    progress = tmp_path / "runs" / "0_mcts_greedy_5" / "progress.json"
+    command = [*QUICK, *extra]
+    first = start(*command)
+    progress = tmp_path / "runs" / next(r for r in runs if "mcts" in r) / "progress.json"  # the first mcts job
     deadline = time.monotonic() + 120
     while not progress.exists() and time.monotonic() < deadline:  # the first job has a checkpoint
         time.sleep(0.1)
@@ -212,24 +224,25 @@ def test_an_interrupted_table_continues_and_is_published(tmp_path):
     episode = json.loads(progress.read_text())["episode"]
     assert episode < TRAINED  # stopped part-way
 
-    second = start(*QUICK)
-    out, err = second.communicate(timeout=300)
+    second = start(*command)
+    out, err = second.communicate(timeout=900)  # a guard against a hang: two seeds train two mcts jobs
     assert second.returncode == 0, err
-    assert "3/3 jobs complete" in out and "done: mcts greedy 5:" in out
+    assert f"{len(runs)}/{len(runs)} jobs complete" in out
+    assert f"done: mcts greedy 5{' seed 0' if extra else ''}:" in out
     log = (tmp_path / "runs" / "sweep.log").read_text()
-    assert "resuming" in log.lower() or log.count("run directory: ") >= 4  # the mcts job ran twice, resumed
+    assert "resuming" in log.lower() or log.count("run directory: ") > len(runs)  # the mcts job ran twice, resumed
 
     published = tmp_path / "out"
     assert {"report.md", "report.csv", "table.json", "chart_greedy_5.png"} <= {p.name for p in published.iterdir()}
-    runs = sorted(p.name for p in (published / "runs").iterdir())
-    assert runs == ["0_mcts_greedy_5", "1_handcoded_greedy_5", "2_random_greedy_5"]
+    assert sorted(p.name for p in (published / "runs").iterdir()) == runs
     assert {p.name for p in (published / "runs" / runs[0]).iterdir()} == {"results.json", "config.yaml", "train.log"}
     table = json.loads((published / "table.json").read_text())
-    assert len(table["sessions"]) == 2 and table["wall_seconds"] > 0 and table["seed"] == 0
+    assert len(table["sessions"]) == 2 and table["wall_seconds"] > 0 and table["seeds"] == ([0, 1] if extra else [0])
+    assert table.get("seed") == (None if extra else 0)
     assert table["command"].startswith("python -m adhoc_torchrl.experiment.reproduce")
     assert "| greedy | 5 | mcts |" in (published / "report.md").read_text()
 
     # the same command on a complete table runs nothing and publishes again
-    third = start(*QUICK)
+    third = start(*command)
     out, err = third.communicate(timeout=120)
-    assert third.returncode == 0 and "3 already complete" in out, err
+    assert third.returncode == 0 and f"{len(runs)} already complete" in out, err

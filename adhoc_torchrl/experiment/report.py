@@ -15,6 +15,9 @@ Writes ``report.md`` (one row per group and checkpoint), ``report.csv`` (one
 row per seed and checkpoint, with the ``seed`` and the differing settings) and
 one bar chart per team and world size (``chart_<team>_<world>.png``: one bar per
 group, every agent in the same colour on every chart, 90% whiskers and n).
+Where a cell has several seeds, ``statistics.seed_section`` adds rliable's
+estimates across seeds to both files, with their figures (``--pairs``,
+``--bootstrap-seed`` and ``--reps`` set them).
 """
 from __future__ import annotations
 
@@ -25,7 +28,7 @@ import math
 import sys
 from pathlib import Path
 
-from adhoc_torchrl.experiment import statistics
+from adhoc_torchrl.experiment import figures, statistics
 from adhoc_torchrl.experiment.checkpoint import flat_config
 
 AGENT_ORDER = ["mcts", "mcts_true_team", "mcts_library", "plastic", "plastic_nn", "dqn", "handcoded", "random"]
@@ -157,11 +160,7 @@ def markdown(summary: list[dict]) -> str:
 
 
 def charts(summary: list[dict], out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = figures.pyplot()
     written = []
     for team, world in sorted({(r["team"], r["world"]) for r in summary}):
         group = [r for r in summary if r["team"] == team and r["world"] == world]
@@ -184,14 +183,8 @@ def charts(summary: list[dict], out: Path) -> list[Path]:
         ax.set_xlabel("training episodes")
         ax.set_ylabel("steps to capture")
         level = f"{group[0]['confidence']:.0%}"
-        ax.set_title(f"{team} teammates, {world}x{world} world\nwhiskers: {level} interval (one seed) or ±1 sd over seeds",
-                     fontsize="small")
-        ax.legend(fontsize="x-small")
-        fig.tight_layout()
-        path = out / f"chart_{team}_{world}.png"
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        written.append(path)
+        title = f"{team} teammates, {world}x{world} world\nwhiskers: {level} interval (one seed) or ±1 sd over seeds"
+        written.append(figures.save_chart(fig, ax, title, out / f"chart_{team}_{world}.png"))
     return written
 
 
@@ -228,7 +221,8 @@ def main(argv: list[str] | None = None) -> int:
     (out / "report.md").write_text(table)
     written = charts(summary, out)
     print(table)
-    print(f"wrote {out / 'report.md'}, {out / 'report.csv'} and {len(written)} charts")
+    statistics_figures = "; report.md names the figures of the statistics over seeds" if across_seeds else ""
+    print(f"wrote {out / 'report.md'}, {out / 'report.csv'} and {len(written)} charts{statistics_figures}")
     return 0
 
 

@@ -22,6 +22,8 @@ from typing import Callable, Iterator
 import numpy as np
 from scipy import stats
 
+from adhoc_torchrl.experiment.figures import pyplot, save_chart
+
 CONFIDENCE = 0.95
 REPS = 2000  # bootstrap resamples per estimate
 NORMALISERS = ("random", "plastic")  # the scores 0 and 1
@@ -131,20 +133,17 @@ def improvement(x_tasks: list[list[float]], y_tasks: list[list[float]], seed: in
 
 def aggregate_figure(estimates: dict[str, dict[str, Estimate]], colours: dict[str, str], title: str, path: Path) -> Path:
     """rliable's interval plot of the IQM and mean normalised score per agent."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()  # before rliable's plots load pyplot
     from rliable import plot_utils
 
     names = list(estimates)
     points = {a: np.array([estimates[a]["iqm"].point, estimates[a]["mean"].point]) for a in names}
     intervals = {a: np.array([[estimates[a][m].low for m in ("iqm", "mean")],
                               [estimates[a][m].high for m in ("iqm", "mean")]]) for a in names}
-    fig, _ = plot_utils.plot_interval_estimates(points, intervals, metric_names=["IQM", "Mean"], algorithms=names,
-                                                colors={a: colours.get(a.split()[0], "#333333") for a in names},
-                                                xlabel="normalised score (random 0, plastic 1)", xlabel_y_coordinate=-0.3,
-                                                row_height=0.5)
+    fig, _ = plot_utils.plot_interval_estimates(
+        points, intervals, metric_names=["IQM", "Mean"], algorithms=names, row_height=0.5,
+        colors={a: colours.get(a.split()[0], "#333333") for a in names},
+        xlabel="normalised score (random 0, plastic 1)", xlabel_y_coordinate=-0.15 - 0.6 / len(names))
     fig.suptitle(title, y=1.0 + 0.6 / len(names), fontsize="large")
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
@@ -153,10 +152,7 @@ def aggregate_figure(estimates: dict[str, dict[str, Estimate]], colours: dict[st
 
 def improvement_figure(estimates: dict[tuple[str, str], Estimate], title: str, path: Path) -> Path:
     """rliable's probability-of-improvement plot: one bar per (X, Y) pair."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()  # before rliable's plots load pyplot
     from rliable import plot_utils
 
     points = {f"{x},{y}": e.point for (x, y), e in estimates.items()}
@@ -293,11 +289,7 @@ def curve_figures(cells: dict[tuple, list[dict]], estimates: dict[tuple, dict[st
                   colours: dict[str, str]) -> list[Path]:
     """Per (team, world): each agent's mean steps to capture over its seeds against training
     episodes, with the bootstrap CI of that mean as a band (one seed: its own mean, dashed)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     written = []
     for team, world in sorted({(key[1], key[2]) for key in cells}):
         fig, ax = plt.subplots(figsize=(5.5, 3.6))
@@ -317,12 +309,6 @@ def curve_figures(cells: dict[tuple, list[dict]], estimates: dict[tuple, dict[st
         ax.set_xscale("log")
         ax.set_xlabel("training episodes")
         ax.set_ylabel("mean steps to capture")
-        ax.set_title(f"{team} teammates, {world}x{world} world\nband: {CONFIDENCE:.0%} bootstrap CI of the mean over seeds",
-                     fontsize="small")
-        ax.legend(fontsize="x-small")
-        fig.tight_layout()
-        path = out / f"curve_{team}_{world}.png"
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        written.append(path)
+        title = f"{team} teammates, {world}x{world} world\nband: {CONFIDENCE:.0%} bootstrap CI of the mean over seeds"
+        written.append(save_chart(fig, ax, title, out / f"curve_{team}_{world}.png"))
     return written
