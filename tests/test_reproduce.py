@@ -3,6 +3,7 @@ before writing anything, runs, reports, says how long each job has left from the
 own progress, and continues where an interrupted session left it."""
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -10,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+import torch
 
 from adhoc_torchrl.experiment import reproduce
 from adhoc_torchrl.experiment.reproduce import Job, Monitor, Pace, main
@@ -36,6 +38,22 @@ QUICK = ["--agents", "mcts", "handcoded", "random", "--sizes", "5", "--teams", "
     (["eval.episodes=-5"], "eval.episodes=-5 is invalid: must be an integer >= 1"),
     (["planner.nope=1"], "planner.nope is not a setting"),
     (["--bogus"], "unrecognized arguments: --bogus"),
+    (["--seeds", "0", "x"], "--seeds=x is invalid: must be integers >= 0"),
+    (["--seeds", "0", "-1"], "--seeds=-1 is invalid: must be integers >= 0"),
+    (["--seeds", "2", "1", "2"], "--seeds 2 is given twice: each seed once"),
+    (["--seed", "1", "--seeds", "2", "3"], "--seed and --seeds both given: give one"),
+    (["--seeds", "0", "1", "--seeds-at", "20=3"], "--seeds-at 20=3 is invalid: must be SIZE=COUNT with SIZE one of the "
+                                                  "--sizes (20, 10, 5) and COUNT from 1 to 2 (the seeds given)"),
+    (["--sizes", "5", "--seeds", "0", "1", "--seeds-at", "20=1"], "--seeds-at 20=1 is invalid"),
+    (["--seeds", "0", "1", "--seeds-at", "5"], "--seeds-at 5 is invalid"),
+    (["--one-seed", "nobody"], "--one-seed nobody is not available: choose one of dqn, handcoded"),
+    (["--seeds", "0", str(2**63)], f"seed={2**63} is invalid"),
+    (["--curve-checkpoints", "10", "200"], "--curve-checkpoints 200 is invalid: must be below the table's last "
+                                           "checkpoint (200, train.evaluate_after=[1, 50, 200])"),
+    (["--curve-checkpoints", "0"], "--curve-checkpoints=0 is invalid: must be integers >= 1"),
+    (["--curve-checkpoints", "2", "train.evaluate_after=[1,2]"], "--curve-checkpoints 2 is invalid"),
+    (["--curve-sizes", "7"], "--curve-sizes 7 is not available: choose one of 5, 10, 20"),
+    (["--curve-agents", "nobody"], "--curve-agents nobody is not available"),
 ])
 def test_a_bad_option_is_refused_in_one_line_and_writes_nothing(args, message, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
@@ -60,6 +78,93 @@ def test_a_one_job_rehearsal_runs_and_is_published(tmp_path, monkeypatch, capsys
     assert table["command"].startswith("python -m adhoc_torchrl.experiment.reproduce") and table["seed"] == 0
     assert table["overrides"] == SMALL and len(table["sessions"]) == 1 and table["machine"]["cores"] >= 1
     assert "| greedy | 5 | random |" in (published / "report.md").read_text()
+
+
+def test_one_seed_is_the_whole_table_in_one_sweep_with_the_run_directories_of_one_seed():
+    args = reproduce.parse(["--runs", "runs", "--jobs", "2", "--seed", "4"])
+    assert [reproduce.sweep_arguments(args, sweep) for sweep in reproduce.sweeps(args)] == [[
+        "-m", "agent=mcts,mcts_true_team,plastic_nn,dqn,plastic,random,handcoded", "world=20,10,5", "team=greedy,aware",
+        "seed=4", "hydra.sweep.dir=runs", "hydra/launcher=parallel", "hydra.launcher.n_jobs=2"]]
+    assert reproduce.parse(["--seeds", "4"]).seeds == [4] and reproduce.parse([]).seeds == [0]
+
+
+def test_seeds_per_size_and_one_seed_agents_are_sweeps_of_their_own_the_costliest_first():
+    args = reproduce.parse(["--seeds", "3", "1", "2", "--seeds-at", "20=2", "--one-seed", "plastic", "random",
+                            "--agents", "mcts", "dqn", "plastic", "random", "--teams", "greedy"])
+    plan = [(s.agents, s.sizes, s.seeds) for s in reproduce.sweeps(args)]
+    assert plan == [(["mcts"], [20], [3, 1]), (["mcts"], [10, 5], [3, 1, 2]), (["dqn"], [20], [3, 1]),
+                    (["dqn"], [10, 5], [3, 1, 2]), (["plastic", "random"], [20, 10, 5], [3])]
+    jobs = [job.name for sweep in reproduce.sweeps(args) for job in reproduce.sweep_jobs(args, sweep)]
+    assert jobs[:3] == ["mcts greedy 20 seed 3", "mcts greedy 20 seed 1", "mcts greedy 10 seed 3"]
+    assert len(jobs) == len(set(jobs)) == 2 * (2 + 3 + 3) + 2 * 3
+    arguments = reproduce.sweep_arguments(args, reproduce.sweeps(args)[0])
+    assert "seed=3,1" in arguments and f"hydra.sweep.subdir={reproduce.SEEDED_SUBDIR}" in arguments
+
+
+def test_curve_checkpoints_are_added_to_the_table_s_for_the_agents_and_sizes_chosen():
+    args = reproduce.parse(["--agents", "mcts", "dqn", "random", "--curve-checkpoints", "25", "10", "--curve-sizes",
+                            "10", "--one-seed", "random", "--seeds", "0", "1", "--teams", "greedy",
+                            "train.evaluate_after=[1,50]", "eval.episodes=5"])
+    plan = reproduce.sweeps(args)
+    assert [(s.agents, s.sizes, s.curve) for s in plan] == [
+        (["mcts"], [20], False), (["mcts"], [10], True), (["mcts"], [5], False), (["dqn"], [20], False),
+        (["dqn"], [10], True), (["dqn"], [5], False), (["random"], [20, 10, 5], False)]
+    curve, table = reproduce.sweep_arguments(args, plan[1]), reproduce.sweep_arguments(args, plan[0])
+    assert curve[-2:] == ["eval.episodes=5", "train.evaluate_after=[1,10,25,50]"]
+    assert table[-2:] == ["train.evaluate_after=[1,50]", "eval.episodes=5"]
+
+
+def test_every_training_seed_is_scored_on_the_same_start_states(tmp_path):
+    from adhoc_torchrl.experiment.config import compose_config
+    from adhoc_torchrl.experiment.protocol import Experiment
+
+    starts = [Experiment(compose_config("agent=handcoded", f"seed={seed}", *SMALL), tmp_path / str(seed),
+                         progress=False).starts for seed in (0, 1)]
+    assert torch.equal(starts[0], starts[1])
+
+
+def test_several_seeds_run_apart_are_published_and_a_lost_run_is_run_again(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("PYTHONPATH", str(ROOT))
+    args = ["--runs", "runs", "--out", "out", "--agents", "random", "handcoded", "--sizes", "5", "--teams", "greedy",
+            "--jobs", "1", "--seeds", "0", "1", "--one-seed", "handcoded", "--curve-checkpoints", "2", *SMALL]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "3 jobs, 1 side by side in 2 sweeps one after another" in out
+    assert "done: random greedy 5 seed 0:" in out and "done: random greedy 5 seed 1:" in out
+    runs = tmp_path / "out" / "runs"
+    assert sorted(p.name for p in runs.iterdir()) == ["handcoded_greedy_5_seed0", "random_greedy_5_seed0",
+                                                      "random_greedy_5_seed1"]
+    results = [json.loads((runs / name / "results.json").read_text()) for name in ("random_greedy_5_seed0",
+                                                                                   "random_greedy_5_seed1")]
+    assert [r["seed"] for r in results] == [0, 1]
+    assert [e["after_episodes"] for e in results[0]["evaluations"]] == [1, 2, 3]  # a curve checkpoint added
+    handcoded = json.loads((runs / "handcoded_greedy_5_seed0" / "results.json").read_text())
+    assert [e["after_episodes"] for e in handcoded["evaluations"]] == [1, 3]  # --one-seed: not a curve agent
+    assert results[0]["evaluations"][0]["steps"] != results[1]["evaluations"][0]["steps"]
+    table = json.loads((tmp_path / "out" / "table.json").read_text())
+    assert table["seeds"] == [0, 1] and table["one_seed"] == ["handcoded"] and "seed" not in table
+    assert table["curve_checkpoints"] == [2] and table["curve_agents"] == ["random"]
+    assert sorted((r["agent"], r["seed"]) for r in table["runs"]) == [("handcoded", 0), ("random", 0), ("random", 1)]
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "n = 2 seeds" in report and "| greedy | 5 | random | - | 2 | 2 |" in report
+    assert (tmp_path / "out" / "curve_greedy_5.png").exists()
+
+    kept = (tmp_path / "runs" / "random_greedy_5_seed0" / "results.json").read_bytes()
+    shutil.rmtree(tmp_path / "runs" / "random_greedy_5_seed1")
+    assert main(args) == 0  # the same command: the lost run again, the others skipped
+    out = capsys.readouterr().out
+    assert "2 already complete" in out and "done: random greedy 5 seed 1:" in out and "seed 0:" not in out
+    assert (tmp_path / "runs" / "random_greedy_5_seed0" / "results.json").read_bytes() == kept
+    again = json.loads((runs / "random_greedy_5_seed1" / "results.json").read_text())
+    assert [e["steps"] for e in again["evaluations"]] == [e["steps"] for e in results[1]["evaluations"]]
+
+    after_seeds = args.index("--seeds") + 3
+    grown = [*args[:after_seeds], "2", *args[after_seeds:]]  # --seeds 0 1 2: the sweeps' job numbers move
+    assert main(grown) == 0
+    out = capsys.readouterr().out
+    assert "3 already complete" in out and "done: random greedy 5 seed 2:" in out and "seed 1:" not in out
+    assert (tmp_path / "runs" / "random_greedy_5_seed0" / "results.json").read_bytes() == kept
 
 
 def test_time_left_is_the_jobs_own_pace_since_it_first_moved():
@@ -100,15 +205,21 @@ def test_the_status_line_estimates_each_running_job_and_counts_a_stalled_one_as_
 
 
 @pytest.mark.slow
-def test_an_interrupted_table_continues_and_is_published(tmp_path):
+@pytest.mark.parametrize("extra, runs", [
+    ([], ["0_mcts_greedy_5", "1_handcoded_greedy_5", "2_random_greedy_5"]),
+    (["--seeds", "0", "1", "--one-seed", "handcoded", "random"],
+     ["handcoded_greedy_5_seed0", "mcts_greedy_5_seed0", "mcts_greedy_5_seed1", "random_greedy_5_seed0"]),
+], ids=["one seed", "two seeds"])
+def test_an_interrupted_table_continues_and_is_published(extra, runs, tmp_path):
     def start(*args: str) -> subprocess.Popen:
         env = {**os.environ, "PYTHONPATH": str(ROOT)}
         return subprocess.Popen([sys.executable, "-m", "adhoc_torchrl.experiment.reproduce", "--runs", "runs", "--out",
                                  "out", *args], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True)
 
-    first = start(*QUICK)
-    progress = tmp_path / "runs" / "0_mcts_greedy_5" / "progress.json"
+    command = [*QUICK, *extra]
+    first = start(*command)
+    progress = tmp_path / "runs" / next(r for r in runs if "mcts" in r) / "progress.json"  # the first mcts job
     deadline = time.monotonic() + 120
     while not progress.exists() and time.monotonic() < deadline:  # the first job has a checkpoint
         time.sleep(0.1)
@@ -120,24 +231,25 @@ def test_an_interrupted_table_continues_and_is_published(tmp_path):
     episode = json.loads(progress.read_text())["episode"]
     assert episode < TRAINED  # stopped part-way
 
-    second = start(*QUICK)
-    out, err = second.communicate(timeout=300)
+    second = start(*command)
+    out, err = second.communicate(timeout=900)  # a guard against a hang: two seeds train two mcts jobs
     assert second.returncode == 0, err
-    assert "3/3 jobs complete" in out and "done: mcts greedy 5:" in out
+    assert f"{len(runs)}/{len(runs)} jobs complete" in out
+    assert f"done: mcts greedy 5{' seed 0' if extra else ''}:" in out
     log = (tmp_path / "runs" / "sweep.log").read_text()
-    assert "resuming" in log.lower() or log.count("run directory: ") >= 4  # the mcts job ran twice, resumed
+    assert "resuming" in log.lower() or log.count("run directory: ") > len(runs)  # the mcts job ran twice, resumed
 
     published = tmp_path / "out"
     assert {"report.md", "report.csv", "table.json", "chart_greedy_5.png"} <= {p.name for p in published.iterdir()}
-    runs = sorted(p.name for p in (published / "runs").iterdir())
-    assert runs == ["0_mcts_greedy_5", "1_handcoded_greedy_5", "2_random_greedy_5"]
+    assert sorted(p.name for p in (published / "runs").iterdir()) == runs
     assert {p.name for p in (published / "runs" / runs[0]).iterdir()} == {"results.json", "config.yaml", "train.log"}
     table = json.loads((published / "table.json").read_text())
-    assert len(table["sessions"]) == 2 and table["wall_seconds"] > 0 and table["seed"] == 0
+    assert len(table["sessions"]) == 2 and table["wall_seconds"] > 0 and table["seeds"] == ([0, 1] if extra else [0])
+    assert table.get("seed") == (None if extra else 0)
     assert table["command"].startswith("python -m adhoc_torchrl.experiment.reproduce")
     assert "| greedy | 5 | mcts |" in (published / "report.md").read_text()
 
     # the same command on a complete table runs nothing and publishes again
-    third = start(*QUICK)
+    third = start(*command)
     out, err = third.communicate(timeout=120)
-    assert third.returncode == 0 and "3 already complete" in out, err
+    assert third.returncode == 0 and f"{len(runs)} already complete" in out, err
