@@ -206,3 +206,7 @@ def test_a_run_saved_before_the_measures_existed_or_with_other_sizes_may_resume(
     assert config_changes(older, config) == []
     assert config_changes({**config, "eval": {**config["eval"], "truth_states": 0}}, config) == []
     assert config_changes({**config, "eval": {**config["eval"], "episodes": 7}}, config) == ["eval.episodes"]
+    # a setting newer than the saved run: free at its default, a change away from it
+    no_rollout = {**config, "planner": {k: v for k, v in config["planner"].items() if k != "rollout"}}
+    assert config_changes(no_rollout, config) == []
+    assert config_changes(no_rollout, {**config, "planner": {**config["planner"], "rollout": "team"}}) == ["planner.rollout"]

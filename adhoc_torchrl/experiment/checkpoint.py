@@ -108,10 +108,21 @@ FREE_ON_RESUME = ("threads", "logger.", "eval.truth_")
 
 def config_changes(saved: dict, config: dict) -> list[str]:
     """The keys that keep a run of ``saved`` from going on as a run of ``config``: every
-    difference but the free ones and an ``evaluate_after`` that only adds checkpoints
-    after the saved ones (the run then goes on to them)."""
+    difference but the free ones, a setting the saved run's code did not have yet, at its
+    default (a new setting's default keeps the numbers the code gave before it), and an
+    ``evaluate_after`` that only adds checkpoints after the saved ones (the run then goes
+    on to them)."""
+    from adhoc_torchrl.experiment.config import setting_fields
+
+    fields = setting_fields()
+
+    def at_default(key: str, value: Any) -> bool:
+        f = fields.get(key)
+        return f is not None and value == (f.default_factory() if callable(f.default_factory) else f.default)
+
     before, after = flat_config(saved), flat_config(config)
-    differ = sorted(k for k in before.keys() | after.keys() if before.get(k) != after.get(k) and not k.startswith(FREE_ON_RESUME))
+    differ = sorted(k for k in before.keys() | after.keys() if before.get(k) != after.get(k)
+                    and not k.startswith(FREE_ON_RESUME) and not (k not in before and at_default(k, after[k])))
     old, new = schedule(saved["train"]["evaluate_after"]), schedule(config["train"]["evaluate_after"])
     if "train.evaluate_after" in differ and new[: len(old)] == old:
         differ.remove("train.evaluate_after")
