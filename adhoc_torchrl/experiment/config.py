@@ -139,6 +139,9 @@ def compose_config(*overrides: str, hydra: bool = False) -> DictConfig:
     from hydra import compose, initialize_config_module
     from hydra.errors import HydraException
 
+    group = next((override_key(o) for o in overrides if o.startswith("~") and override_key(o) in GROUPS), None)
+    if group:  # Hydra would drop the group's choice and leave its settings at their defaults
+        raise ConfigError(f"{group} cannot be removed: choose one of {', '.join(group_options(group))}")
     try:
         with initialize_config_module(config_module="adhoc_torchrl.conf", version_base=None):
             return compose(config_name="config", overrides=quote_group_values(list(overrides)), return_hydra_config=hydra)
