@@ -69,9 +69,10 @@ def play(overrides: list[str], state: dict | None, timed_batches: list[int], rep
         policy = experiment.agent.policy
         counted = policy.simulator = Counted(policy.simulator)
         record = experiment.evaluate(after)
+        simulated = counted.steps  # the evaluation's alone: the timed decisions below step states too
         batches = sorted({min(b, experiment.starts.shape[0]) for b in timed_batches})
         decision = {b: decision_seconds(policy, experiment.starts, b, repeats) for b in batches}
-    return {**record, "per_decision": counted.steps / max(sum(record["steps"]), 1), "decision": decision}
+    return {**record, "per_decision": simulated / max(sum(record["steps"]), 1), "decision": decision}
 
 
 def trained_agents(runs: Path, after: int, teams: list[str], sizes: list[int]) -> list[tuple[str, list[str], dict]]:
