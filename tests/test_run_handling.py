@@ -96,6 +96,25 @@ def test_a_refused_resume_keeps_the_record_and_a_complete_run_is_left_alone(tmp_
     assert after == record and all(p.stat().st_mtime_ns == stamps[p] for p in after)
 
 
+def test_a_complete_run_without_its_checkpoint_is_still_complete_and_still_checked(tmp_path):
+    """The checkpoint of a complete run may be deleted to save space: results.json then
+    tells that the run is complete, and of which config."""
+    cfg = ("agent=mcts", "world=5", "train.evaluate_after=[1]", "eval.episodes=2", "planner.playouts=5")
+    run(compose_config(*cfg), tmp_path / "run", progress=False)
+    (tmp_path / "run" / "checkpoint.pt").unlink()
+    record = {p: p.read_bytes() for p in (tmp_path / "run").rglob("*") if p.is_file()}
+
+    again = command(*cfg, "hydra.run.dir=run", cwd=tmp_path)
+    assert again.returncode == 0 and again.stdout.strip() == "the run in run is complete: nothing to do"
+    refused = command(*cfg, "planner.playouts=6", "hydra.run.dir=run", cwd=tmp_path)
+    assert refused.returncode == 1
+    assert refused.stderr.strip().endswith("results.json belongs to another config: planner.playouts=5 there, 6 here")
+    longer = command(*cfg[:2], "train.evaluate_after=[1,2]", *cfg[3:], "hydra.run.dir=run", cwd=tmp_path)
+    assert longer.returncode == 1 and "has no checkpoint to resume from" in longer.stderr
+    assert len(longer.stderr.strip().splitlines()) == 1
+    assert {p: p.read_bytes() for p in (tmp_path / "run").rglob("*") if p.is_file()} == record
+
+
 def interrupted_run(args, run_dir: Path, signum, cwd: Path) -> subprocess.CompletedProcess:
     """Start a run, send ``signum`` once its first checkpoint is written, wait for it."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}

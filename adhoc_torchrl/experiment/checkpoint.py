@@ -21,6 +21,7 @@ from typing import Any, BinaryIO, Callable, Iterator
 from adhoc_torchrl.experiment.schedule import schedule
 
 CHECKPOINT = "checkpoint.pt"
+RESULTS = "results.json"  # the run's scores and resolved config, rewritten at every evaluation
 RUN_FORMAT = "adhoc_torchrl.run"
 
 
@@ -156,12 +157,31 @@ def evaluated(evaluations: list[dict]) -> list[int]:
 
 def run_is_complete(cfg, run_dir: Path) -> bool:
     """Whether ``run_dir`` holds a complete run of ``cfg`` (True), or nothing or a run of
-    ``cfg`` to resume (False); a checkpoint of another config raises ``CheckpointError``.
-    Cheap: it builds nothing, so a refused resume can be told before anything is written."""
-    checkpoint = run_dir / CHECKPOINT
-    if not checkpoint.exists():
-        return False
+    ``cfg`` to resume (False); a run of another config raises ``CheckpointError``.
+    Cheap: it builds nothing, so a refused resume can be told before anything is written.
+    A complete run's checkpoint may be deleted (it is the run's largest file, and only a
+    resume needs it): its ``results.json``, which holds the resolved config, then tells."""
     from omegaconf import OmegaConf
 
-    state = load_run_checkpoint(checkpoint, OmegaConf.to_container(cfg, resolve=True))
-    return evaluated(state["evaluations"]) == schedule(cfg.train.evaluate_after)
+    config = OmegaConf.to_container(cfg, resolve=True)
+    checkpoint = run_dir / CHECKPOINT
+    if checkpoint.exists():
+        state = load_run_checkpoint(checkpoint, config)
+        return evaluated(state["evaluations"]) == schedule(cfg.train.evaluate_after)
+    results = run_dir / RESULTS
+    if not results.exists():
+        return False
+    try:
+        saved = json.loads(results.read_text())
+        done, saved_config = evaluated(saved["evaluations"]), saved["config"]
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise CheckpointError(f"{results} is unreadable and the run has no checkpoint: {type(error).__name__}") from None
+    differ = config_changes(saved_config, config)
+    if differ:
+        key = differ[0]
+        raise CheckpointError(f"{results} belongs to another config: {key}={flat_config(saved_config).get(key)!r} there, "
+                              f"{flat_config(config).get(key)!r} here")
+    if done != schedule(cfg.train.evaluate_after):
+        raise CheckpointError(f"{results} is of a run that stopped after {done} and has no checkpoint to resume from: "
+                              f"move the directory away to run it again")
+    return True

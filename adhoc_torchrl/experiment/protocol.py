@@ -24,7 +24,7 @@ from adhoc_torchrl.agents.base import Agent, PlannedModels
 from adhoc_torchrl.agents.registry import make_agent
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.experiment.checkpoint import (
-    CHECKPOINT, RUN_FORMAT, evaluated, flat_config, load_run_checkpoint, reraise_interrupt, save_atomic, sigterm_as_interrupt,
+    CHECKPOINT, RESULTS, RUN_FORMAT, evaluated, flat_config, load_run_checkpoint, reraise_interrupt, save_atomic, sigterm_as_interrupt,
     write_json_atomic,
 )
 from adhoc_torchrl.experiment.evaluation import Score, Unfinished, evaluation_start_states, play_episodes, summarize
@@ -246,7 +246,7 @@ class Experiment:
                 self._score_checkpoint(after, announce)
             bar.close()
         results = self.results()
-        write_json_atomic(self.run_dir / "results.json", results)
+        write_json_atomic(self.run_dir / RESULTS, results)
         if self.logger is not None:
             final = {f"final/mean_after_{e['after_episodes']}": e["mean"] for e in self.evaluations}
             self.logger.experiment.add_hparams(flat_config(self.config), final, run_name=".")
@@ -281,7 +281,7 @@ class Experiment:
             self.evaluations.append({**self.evaluate(0 if stands_for_all else after), "after_episodes": after})
             if announce is not None:
                 announce(self.describe(self.evaluations[-1]))
-        write_json_atomic(self.run_dir / "results.json", self.results())
+        write_json_atomic(self.run_dir / RESULTS, self.results())
         self._checkpoint()
 
 
