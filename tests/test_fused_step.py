@@ -47,9 +47,9 @@ def spread(world, states: torch.Tensor, joint: torch.Tensor) -> None:
         world.capture_head.net[-1].bias.sub_(world.capture_head.logits(states).median())
 
 
-def models(kind: type, size: int, slots: str = "shared", seed: int = 0):
+def models(kind: type, size: int, slots: str = "shared", seed: int = 0, inputs: str = "absolute"):
     torch.manual_seed(seed)
-    world, teammates = kind(size), TeammateModel(size, slots=slots)
+    world, teammates = kind(size, inputs=inputs), TeammateModel(size, slots=slots)
     states = crowded_states(BATCH, size, seed + 1)
     spread(world, states, torch.randint(4, (BATCH, 4), generator=torch.Generator().manual_seed(seed)))
     return world, teammates, states
@@ -63,10 +63,11 @@ def steps_of(simulator: PursuitSimulator, states: torch.Tensor, actions: torch.T
     return (*simulator.step(states, actions, g), teammates, g.get_state())
 
 
+@pytest.mark.parametrize("inputs", ["absolute", "relative"])
 @pytest.mark.parametrize("size", [5, 10, 20])
 @pytest.mark.parametrize("kind", [WorldModel, CategoricalWorldModel])
-def test_the_fused_step_is_the_torch_step(kind, size):
-    world, teammates, states = models(kind, size)
+def test_the_fused_step_is_the_torch_step(kind, size, inputs):
+    world, teammates, states = models(kind, size, inputs=inputs)
     actions = torch.randint(4, (BATCH,), generator=torch.Generator().manual_seed(2))
     torch_path = learned_simulator(world, teammates, fused=False)
     fused = learned_simulator(world, teammates)

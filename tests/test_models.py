@@ -170,19 +170,36 @@ def test_teammate_model_fits_a_small_data_set(greedy_10x10):
     assert learner.teammate_loss(data)["loss_teammate"] < before / 3
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["mse", "categorical"])
-def test_predators_predicted_exactly_on_held_out_collision_free_moves(greedy_10x10, kind):
+def test_prey_relative_inputs_see_every_shift_of_a_state_alike(kind):
+    """The torus's dynamics do not depend on where the prey stands: a model reading the
+    predators' offsets from the prey gives the same output for every shift of a state
+    (across the seam too), one reading the coordinates does not."""
+    states, joint = random_states(200, 10, seed=5)
+    shifted = torch.remainder(states + torch.tensor([3, 7]), 10)
+    torch.manual_seed(0)
+    relative, absolute = make_world_model(kind, 10, inputs="relative"), make_world_model(kind, 10)
+    assert torch.equal(relative.raw_output(states, joint), relative.raw_output(shifted, joint))
+    assert not torch.allclose(absolute.raw_output(states, joint), absolute.raw_output(shifted, joint))
+    assert relative.state_inputs(states).shape == (200, 8) and absolute.state_inputs(states).shape == (200, 10)
+    with pytest.raises(ValueError, match="inputs='polar' is invalid: choose one of absolute, relative"):
+        make_world_model(kind, 10, inputs="polar")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind, inputs", [("mse", "absolute"), ("categorical", "absolute"), ("mse", "relative"),
+                                          ("categorical", "relative")])
+def test_predators_predicted_exactly_on_held_out_collision_free_moves(greedy_10x10, kind, inputs):
     train_set, held = greedy_10x10
-    learner = OnlineLearner(10, LearnerConfig(world_model=kind, batch_size=128), seed=0)
+    learner = OnlineLearner(10, LearnerConfig(world_model=kind, world_inputs=inputs, batch_size=128), seed=0)
     train(learner, train_set, epochs=15)
     predicted, _ = learner.world_model.most_likely_next(held["positions"], held["joint_action"])
     exact = (predicted[:, 1:] == held["next", "positions"][:, 1:]).all(-1)  # [n, 4]
     free = free_predators(held, 10)
     assert free.sum() > 500
-    # measured 0.92 (mse) and 0.88 (categorical): the network sees absolute cells only,
-    # so telling a free target from a blocked one is learned, and not yet perfectly
-    assert exact[free].float().mean() > 0.8
+    # measured 0.85 (mse) and 0.92 (categorical) on absolute cells, 0.90 and 0.93 on the
+    # offsets from the prey: telling a free target from a blocked one is learned, not yet perfectly
+    assert exact[free].float().mean() > 0.8, exact[free].float().mean()
 
 
 def test_categorical_prey_moves_uniformly_where_nothing_blocks_it():

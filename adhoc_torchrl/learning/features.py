@@ -16,6 +16,7 @@ from adhoc_torchrl.envs.rules import NUM_ENTITIES, NUM_PREDATORS, PREY
 
 TEAMMATE_FEATURES = 8
 STATE_FEATURES = 2 * NUM_ENTITIES
+RELATIVE_STATE_FEATURES = 2 * NUM_PREDATORS
 JOINT_ACTION_FEATURES = NUM_PREDATORS * NUM_MOVES
 CAPTURE_FEATURES = 2 * NUM_PREDATORS
 DISPLACEMENTS = NUM_MOVES + 1  # up, down, left, right, stay: the rows of torus.DELTAS
@@ -77,6 +78,21 @@ def own_features(positions: torch.Tensor, size: int) -> torch.Tensor:
 def state_features(positions: torch.Tensor) -> torch.Tensor:
     """The world model's 10 state numbers (thesis §5.3.2): (x, y) of prey, then predators 0..3."""
     return positions.flatten(-2).float()
+
+
+def relative_state_features(positions: torch.Tensor, size: int) -> torch.Tensor:
+    """The world model's prey-centred state: [..., 5, 2] -> [..., 8], the signed toroidal
+    offset from the prey to predators 0..3, in index order.
+
+    A pursuit step moved by any vector on the torus moves its outcome by the same vector,
+    so a state's displacements depend only on these offsets: a model that reads them
+    learns one rule for every cell instead of one per cell, and never meets the seam
+    where a coordinate wraps from N - 1 to 0.
+    """
+    return signed_offset(positions[..., PREY : PREY + 1, :], positions[..., PREY + 1 :, :], size).flatten(-2).float()
+
+
+WORLD_INPUTS = {"absolute": STATE_FEATURES, "relative": RELATIVE_STATE_FEATURES}  # the state features of each kind
 
 
 def joint_action_one_hot(joint_action: torch.Tensor) -> torch.Tensor:

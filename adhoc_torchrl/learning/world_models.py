@@ -23,10 +23,11 @@ from adhoc_torchrl.learning.features import (
     CAPTURE_FEATURES,
     DISPLACEMENTS,
     JOINT_ACTION_FEATURES,
-    STATE_FEATURES,
+    WORLD_INPUTS,
     capture_features,
     check_state,
     joint_action_one_hot,
+    relative_state_features,
     state_features,
 )
 from adhoc_torchrl.learning.networks import mlp
@@ -64,24 +65,32 @@ class CaptureHead(TensorDictModuleBase):
 class _PursuitWorldModel(TensorDictModuleBase):
     """What both world models share: inputs, the capture head, ``sample_next``.
 
-    Inputs are the 10 state features and the 16 one-hot joint-action features.
-    Subclasses define ``forward`` (the trained output) and how to turn it into
+    Inputs are the state features (``inputs``: ``"absolute"``, the 10 coordinates of
+    the thesis, or ``"relative"``, the 8 offsets of the predators from the prey) and the
+    16 one-hot joint-action features. Subclasses define ``forward`` (the trained output) and how to turn it into
     next states: ``most_likely_next`` and ``_sample_proposal``.
     """
 
     kind: str
     _outputs: int
 
-    def __init__(self, size: int, hidden: int = 128):
+    def __init__(self, size: int, hidden: int = 128, inputs: str = "absolute"):
         super().__init__()
+        if inputs not in WORLD_INPUTS:
+            raise ValueError(f"inputs={inputs!r} is invalid: choose one of {', '.join(WORLD_INPUTS)}")
         self.size = check_size(size)
         self.hidden = hidden
-        self.net = mlp(STATE_FEATURES + JOINT_ACTION_FEATURES, self._outputs, hidden)
+        self.inputs = inputs
+        self.net = mlp(WORLD_INPUTS[inputs] + JOINT_ACTION_FEATURES, self._outputs, hidden)
         self.capture_head = CaptureHead(size, hidden)
         self.in_keys = ["positions", "joint_action"]
 
+    def state_inputs(self, positions: torch.Tensor) -> torch.Tensor:
+        """[..., 5, 2] -> [..., 10] (absolute) or [..., 8] (relative) float."""
+        return state_features(positions) if self.inputs == "absolute" else relative_state_features(positions, self.size)
+
     def _raw(self, positions: torch.Tensor, joint_action: torch.Tensor) -> torch.Tensor:
-        inputs = torch.cat((state_features(positions), joint_action_one_hot(joint_action)), dim=-1)
+        inputs = torch.cat((self.state_inputs(positions), joint_action_one_hot(joint_action)), dim=-1)
         return self.net(inputs)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -136,8 +145,8 @@ class WorldModel(_PursuitWorldModel):
     kind = "mse"
     _outputs = 2 * NUM_ENTITIES
 
-    def __init__(self, size: int, hidden: int = 128):
-        super().__init__(size, hidden)
+    def __init__(self, size: int, hidden: int = 128, inputs: str = "absolute"):
+        super().__init__(size, hidden, inputs)
         self.out_keys = ["predicted_delta"]
 
     def raw_output(self, positions: torch.Tensor, joint_action: torch.Tensor) -> torch.Tensor:
@@ -174,8 +183,8 @@ class CategoricalWorldModel(_PursuitWorldModel):
     kind = "categorical"
     _outputs = NUM_ENTITIES * DISPLACEMENTS
 
-    def __init__(self, size: int, hidden: int = 128, max_redraws: int = 8):
-        super().__init__(size, hidden)
+    def __init__(self, size: int, hidden: int = 128, inputs: str = "absolute", max_redraws: int = 8):
+        super().__init__(size, hidden, inputs)
         if isinstance(max_redraws, bool) or not isinstance(max_redraws, int) or max_redraws < 0:
             raise ValueError(f"max_redraws={max_redraws!r} is invalid: must be an integer >= 0")
         self.max_redraws = max_redraws
@@ -221,8 +230,9 @@ class CategoricalWorldModel(_PursuitWorldModel):
 WORLD_MODELS: dict[str, type[_PursuitWorldModel]] = {"mse": WorldModel, "categorical": CategoricalWorldModel}
 
 
-def make_world_model(kind: str, size: int, hidden: int = 128) -> _PursuitWorldModel:
-    """The world model named by config (``"mse"``: the thesis's, or ``"categorical"``)."""
+def make_world_model(kind: str, size: int, hidden: int = 128, inputs: str = "absolute") -> _PursuitWorldModel:
+    """The world model named by config (``"mse"``: the thesis's, or ``"categorical"``),
+    reading the state as ``inputs`` (``"absolute"``, the thesis's, or ``"relative"``)."""
     if kind not in WORLD_MODELS:
         raise ValueError(f"world model {kind!r} is unknown: choose one of {', '.join(WORLD_MODELS)}")
-    return WORLD_MODELS[kind](size, hidden)
+    return WORLD_MODELS[kind](size, hidden, inputs)

@@ -31,8 +31,8 @@ from adhoc_torchrl.learning.features import (
     CAPTURE_FEATURES,
     DISPLACEMENTS,
     JOINT_ACTION_FEATURES,
-    STATE_FEATURES,
     TEAMMATE_FEATURES,
+    WORLD_INPUTS,
     check_state,
 )
 from adhoc_torchrl.learning.precision import PlannerCopy
@@ -134,20 +134,27 @@ def _teammate_features(positions, size, out):
 
 
 @_kernel
-def _world_inputs(positions, joint, out):
+def _world_inputs(positions, joint, size, relative, out):
     """The world models' input row: positions [B, 5, 2], joint [B, 4] -> out [B, 26]
-    float32 (the 10 coordinates, then the one-hot joint action)."""
+    float32 (the 10 coordinates, then the one-hot joint action), or with ``relative``
+    [B, 24] (each predator's signed offset from the prey, then the joint action)."""
+    state = 8 if relative else 10
     for b in range(positions.shape[0]):
-        for e in range(5):
-            out[b, 2 * e] = positions[b, e, 0]
-            out[b, 2 * e + 1] = positions[b, e, 1]
-        for i in range(10, 26):
+        if relative:
+            for p in range(4):
+                out[b, 2 * p] = _offset(positions[b, 0, 0], positions[b, p + 1, 0], size)
+                out[b, 2 * p + 1] = _offset(positions[b, 0, 1], positions[b, p + 1, 1], size)
+        else:
+            for e in range(5):
+                out[b, 2 * e] = positions[b, e, 0]
+                out[b, 2 * e + 1] = positions[b, e, 1]
+        for i in range(state, state + 16):
             out[b, i] = 0.0
         for p in range(4):
             action = joint[b, p]
             if action < 0 or action >= 4:
                 raise ValueError("a joint action is out of range: allowed are 0..3")
-            out[b, 10 + 4 * p + action] = 1.0
+            out[b, state + 4 * p + action] = 1.0
 
 
 @_kernel
@@ -304,9 +311,10 @@ class FusedDynamics:
         model = _model(self.model)
         batch, size = positions.shape[0], model.size
         positions = positions.contiguous().numpy()
-        inputs = torch.empty((batch, STATE_FEATURES + JOINT_ACTION_FEATURES))
+        relative = model.inputs == "relative"
+        inputs = torch.empty((batch, WORLD_INPUTS[model.inputs] + JOINT_ACTION_FEATURES))
         with _interrupts_held():
-            _world_inputs(positions, joint_action.contiguous().numpy(), inputs.numpy())
+            _world_inputs(positions, joint_action.contiguous().numpy(), size, relative, inputs.numpy())
         output = model.net(inputs)  # [B, 10] or [B, 25]
         next_positions = torch.empty((batch, NUM_ENTITIES, 2), dtype=torch.long)
         capture = torch.empty((batch, CAPTURE_FEATURES))
