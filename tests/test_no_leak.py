@@ -137,10 +137,12 @@ def test_the_guard_patches_every_holder(guard):
     assert all(hasattr(policy, "__wrapped__") for policy in registry.TEAMS.values())
 
 
-@pytest.mark.parametrize("world_model, rollout", [("mse", "random"), *(pytest.param(*pair, marks=pytest.mark.slow) for pair in
-                                                  [("categorical", "random"), ("mse", "team"), ("categorical", "team")])])
-def test_mcts_never_reads_the_true_rules_or_team(guard, tmp_path, world_model, rollout):
-    results = play(tmp_path, "agent=mcts", f"learner.world_model={world_model}", f"planner.rollout={rollout}")
+@pytest.mark.parametrize("agent, world_model, rollout", [
+    ("mcts", "mse", "random"), ("mcts_plus", "categorical", "random"),
+    *(pytest.param("mcts", *pair, marks=pytest.mark.slow) for pair in [("categorical", "random"), ("mse", "team"), ("categorical", "team")]),
+])
+def test_mcts_never_reads_the_true_rules_or_team(guard, tmp_path, agent, world_model, rollout):
+    results = play(tmp_path, f"agent={agent}", f"learner.world_model={world_model}", f"planner.rollout={rollout}")
     assert not guard.inside, dict(guard.inside)
     assert results["trained_episodes"] == 2 and len(results["evaluations"]) == 2
     # Not vacuous: the planner searched, and the env stepped the real world through

@@ -8,7 +8,8 @@ from adhoc_torchrl.planning.policy import MCTSPolicy
 from adhoc_torchrl.experiment.config import compose_config
 
 
-@pytest.mark.parametrize("name, learns", [("plastic", False), ("plastic_nn", True), ("mcts", True), ("mcts_true_team", True)])
+@pytest.mark.parametrize("name, learns", [("plastic", False), ("plastic_nn", True), ("mcts", True), ("mcts_plus", True),
+                                         ("mcts_true_team", True)])
 def test_planning_agents_build_from_their_configs(name, learns):
     cfg = compose_config(f"agent={name}", "planner.playouts=8")
     env = AdHocEnv("greedy", size=5, batch_size=2, seed=0, max_steps=4)
@@ -16,6 +17,20 @@ def test_planning_agents_build_from_their_configs(name, learns):
     assert isinstance(agent.policy, MCTSPolicy) and agent.learns == learns
     rollout = env.rollout(4, agent.policy, break_when_any_done=False)
     assert rollout["root_visits"].sum(-1).eq(8).all()
+
+
+def test_mcts_plus_is_mcts_with_its_world_model_and_every_setting_still_open():
+    from adhoc_torchrl.learning.world_models import CategoricalWorldModel
+
+    plus, thesis = compose_config("agent=mcts_plus"), compose_config("agent=mcts")
+    assert (plus.learner.world_model, plus.learner.world_inputs) == ("categorical", "relative")
+    assert (thesis.learner.world_model, thesis.learner.world_inputs) == ("mse", "absolute")
+    assert plus.planner == thesis.planner and plus.agent.name == "mcts_plus"
+    env = AdHocEnv("greedy", size=5, batch_size=2, seed=0, max_steps=4)
+    world = make_agent(plus, env).learner.world_model
+    assert isinstance(world, CategoricalWorldModel) and world.inputs == "relative"
+    assert compose_config("agent=mcts_plus", "learner.world_inputs=absolute").learner.world_inputs == "absolute"
+    assert compose_config("agent=mcts_plus", "planner=lean").planner.playouts == compose_config("planner=lean").planner.playouts
 
 
 @pytest.mark.parametrize("name", ["plastic", "mcts_true_team"])
@@ -29,7 +44,7 @@ def test_agents_told_the_team_plan_with_the_team_of_the_moment(name):
     assert torch.equal(simulator.teammates(positions, torch.Generator().manual_seed(1)), aware(positions, 5)[:, 1:])
 
 
-@pytest.mark.parametrize("name", ["plastic", "plastic_nn", "mcts", "mcts_true_team", "mcts_library"])
+@pytest.mark.parametrize("name", ["plastic", "plastic_nn", "mcts", "mcts_plus", "mcts_true_team", "mcts_library"])
 def test_the_lean_planner_searches_one_tree_of_a_tenth_of_the_playouts_with_team_rollouts(name):
     thesis, lean = compose_config().planner, compose_config("planner=lean").planner
     assert lean.playouts * lean.depth * 10 <= thesis.playouts * thesis.depth

@@ -47,7 +47,7 @@ def event_tags(run_dir):
     return tags
 
 
-@pytest.mark.parametrize("agent", ["handcoded", "random", "plastic", "mcts", "mcts_true_team",
+@pytest.mark.parametrize("agent", ["handcoded", "random", "plastic", "mcts", "mcts_plus", "mcts_true_team",
                                    *(pytest.param(a, marks=pytest.mark.slow) for a in ("plastic_nn", "mcts_library"))])
 def test_end_to_end_run_directory(agent, tmp_path):
     results = run(compose_config(f"agent={agent}", *FAST), tmp_path, progress=False)
@@ -139,7 +139,7 @@ def test_a_switched_run_resumes_with_the_team_of_its_episode(tmp_path, monkeypat
     assert [e["steps"] for e in resumed["evaluations"]] == [e["steps"] for e in straight["evaluations"]]
 
 
-@pytest.mark.parametrize("agent", ["random", "handcoded", "plastic", "plastic_nn", "mcts", "mcts_true_team", "mcts_library", "dqn"])
+@pytest.mark.parametrize("agent", ["random", "handcoded", "plastic", "plastic_nn", "mcts", "mcts_plus", "mcts_true_team", "mcts_library", "dqn"])
 def test_every_agent_is_an_agent_and_building_a_run_leaves_torch_as_it_was(agent, tmp_path):
     from adhoc_torchrl.agents.base import Agent
 

@@ -30,7 +30,7 @@ QUICK = ["--agents", "mcts", "handcoded", "random", "--sizes", "5", "--teams", "
     (["--jobs", "0"], "--jobs=0 is invalid: must be an integer >= 1"),
     (["--jobs", "two"], "--jobs=two is invalid: must be an integer >= 1"),
     (["--agents", "mcts", "nope"], "--agents nope is not available: choose one of dqn, handcoded, mcts, mcts_library, "
-                                   "mcts_true_team, plastic, plastic_nn, random"),
+                                   "mcts_plus, mcts_true_team, plastic, plastic_nn, random"),
     (["--sizes", "7"], "--sizes 7 is not available: choose one of 5, 10, 20"),
     (["--teams", "nobody"], "--teams nobody is not available: choose one of"),
     (["--every", "0"], "--every=0 is invalid: must be a number > 0"),
@@ -83,7 +83,7 @@ def test_a_one_job_rehearsal_runs_and_is_published(tmp_path, monkeypatch, capsys
 def test_one_seed_is_the_whole_table_in_one_sweep_with_the_run_directories_of_one_seed():
     args = reproduce.parse(["--runs", "runs", "--jobs", "2", "--seed", "4"])
     assert [reproduce.sweep_arguments(args, sweep) for sweep in reproduce.sweeps(args)] == [[
-        "-m", "agent=mcts,mcts_true_team,plastic_nn,dqn,plastic,random,handcoded", "world=20,10,5", "team=greedy,aware",
+        "-m", "agent=mcts,mcts_plus,mcts_true_team,plastic_nn,dqn,plastic,random,handcoded", "world=20,10,5", "team=greedy,aware",
         "seed=4", "hydra.sweep.dir=runs", "hydra/launcher=parallel", "hydra.launcher.n_jobs=2"]]
     assert reproduce.parse(["--seeds", "4"]).seeds == [4] and reproduce.parse([]).seeds == [0]
 

@@ -27,7 +27,7 @@ def train_process(*args, cwd, run="run") -> subprocess.CompletedProcess:
     [
         ("world=2", "world=2 is not available: choose one of 5, 10, 20 (or world.size=N for any N in [3, 50])"),
         ("team=nope", "team=nope is not available: choose one of aware, greedy"),
-        ("agent=nope", "agent=nope is not available: choose one of dqn, handcoded, mcts, mcts_library, mcts_true_team, plastic, plastic_nn, random"),
+        ("agent=nope", "agent=nope is not available: choose one of dqn, handcoded, mcts, mcts_library, mcts_plus, mcts_true_team, plastic, plastic_nn, random"),
         ("eval.episodes=-5", "eval.episodes=-5 is invalid: must be an integer >= 1"),
         ("eval.episodes=abc", "eval.episodes='abc' is invalid: must be an integer >= 1"),
         ("world.size=2", "world.size=2 is invalid: must be an integer in [3, 50]"),

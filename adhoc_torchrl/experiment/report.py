@@ -32,7 +32,7 @@ from pathlib import Path
 from adhoc_torchrl.experiment import figures, statistics
 from adhoc_torchrl.experiment.checkpoint import flat_config
 
-AGENT_ORDER = ["mcts", "mcts_true_team", "mcts_library", "plastic", "plastic_nn", "dqn", "handcoded", "random"]
+AGENT_ORDER = ["mcts", "mcts_plus", "mcts_true_team", "mcts_library", "plastic", "plastic_nn", "dqn", "handcoded", "random"]
 COLOURS = dict(zip(AGENT_ORDER, ["#1f77b4", "#17becf", "#9467bd", "#ff7f0e", "#2ca02c", "#d62728", "#7f7f7f", "#8c564b"]))
 HATCHES = ["", "//", "..", "xx"]
 COLUMNS = ["agent", "team", "world", "variant", "seed", "after_episodes", "mean", "low", "high", "capped", "episodes",

@@ -56,7 +56,7 @@ from adhoc_torchrl.experiment.config import ConfigError, compose_config, group_o
 from adhoc_torchrl.machine import available_cores, machine_record
 
 PROG = "python -m adhoc_torchrl.experiment.reproduce"
-AGENTS = ("mcts", "mcts_true_team", "plastic_nn", "dqn", "plastic", "random", "handcoded")  # the costliest first
+AGENTS = ("mcts", "mcts_plus", "mcts_true_team", "plastic_nn", "dqn", "plastic", "random", "handcoded")  # the costliest first
 TEAMS = ("greedy", "aware")
 SIZES = (20, 10, 5)
 TRAINING_SHARE = 0.3  # the share of a learning job's progress its training stands for; its evaluations the rest

@@ -28,7 +28,7 @@ from adhoc_torchrl.experiment.figures import pyplot, save_chart
 CONFIDENCE = 0.95
 REPS = 2000  # bootstrap resamples per estimate
 NORMALISERS = ("random", "plastic")  # the scores 0 and 1
-PAIRS = (("mcts", "handcoded"), ("mcts", "dqn"), ("mcts", "plastic_nn"))  # the default improvement pairs
+PAIRS = (("mcts", "handcoded"), ("mcts", "dqn"), ("mcts", "plastic_nn"), ("mcts_plus", "mcts"))  # the default improvement pairs
 
 
 @dataclass
