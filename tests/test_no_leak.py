@@ -138,7 +138,7 @@ def test_the_guard_patches_every_holder(guard):
 
 
 @pytest.mark.parametrize("agent, world_model, rollout", [
-    ("mcts", "mse", "random"), ("mcts_plus", "categorical", "random"),
+    ("mcts", "mse", "random"), ("mcts_plus", "mse", "random"),
     *(pytest.param("mcts", *pair, marks=pytest.mark.slow) for pair in [("categorical", "random"), ("mse", "team"), ("categorical", "team")]),
 ])
 def test_mcts_never_reads_the_true_rules_or_team(guard, tmp_path, agent, world_model, rollout):

@@ -1,11 +1,10 @@
 # @package _global_
-# The thesis's agent (UCT over learned world and teammate models) with the world model that
-# measured best: per entity a distribution over its move (categorical), read from the
-# predators' offsets from the prey (relative). docs/learning.md ("mcts_plus") has the
-# measurements that chose it. Any of its settings can still be overridden on the command line.
+# The thesis's agent (UCT over learned world and teammate models) with the one change that
+# measured best: its world model reads each predator's offset from the prey (relative), not
+# the 10 coordinates. docs/learning.md ("A better learned agent") has the measurements that
+# chose it. Any of its settings can still be overridden on the command line.
 defaults:
   - /agent/mcts_plus_settings@agent
   - _self_
 learner:
-  world_model: categorical
   world_inputs: relative
