@@ -8,7 +8,10 @@ same start states, 100 by default) with the same agent:
 - ``plastic`` is built afresh (it learns nothing);
 - a learning agent (``--runs DIR``) is loaded from every run directory under DIR
   whose checkpoint holds ``--after`` training episodes (for example the thesis
-  table's runs), so both planners search over the same trained models.
+  table's runs), so both planners search over the same trained models. A run's last
+  checkpoint holds the planner's random state as the run's own evaluation left it, so
+  the thesis row is another draw of that evaluation, not the run's number (on one
+  ``mcts`` checkpoint at 10x10: 26.04 here against the run's 25.54).
 
 Printed per planner: mean steps to capture with its 90% t-interval, capped
 episodes, simulated steps per decision (every state the search steps, its
