@@ -6,7 +6,7 @@ import csv
 
 import numpy as np
 import pytest
-from rliable import library, metrics
+from rliable import metrics
 from scipy import stats
 
 from adhoc_torchrl.experiment import statistics
@@ -50,7 +50,7 @@ def test_a_cell_s_mean_and_iqm_across_seeds_are_rliable_s_with_their_bootstrap_i
             row = rows[("mcts", "greedy", after, kind)]
             assert float(row["mean"]) == pytest.approx(func(means))
             np.random.seed(7)
-            _, interval = library.get_interval_estimates({"x": means[:, None]}, lambda s: np.array([func(s[:, 0])]),
+            _, interval = statistics.rliable_library().get_interval_estimates({"x": means[:, None]}, lambda s: np.array([func(s[:, 0])]),
                                                          reps=2000)
             low, high = interval["x"][:, 0]
             width = high - low
