@@ -75,3 +75,11 @@ def test_one_episode_has_no_interval(tmp_path):
     write_run(tmp_path, "one", episodes=1)
     assert report([str(tmp_path)]) == 0
     assert "40.0 (one episode: no interval; 1 capped)" in (tmp_path / "report.md").read_text()
+
+
+def test_every_agent_has_its_place_and_a_colour_of_its_own():
+    from adhoc_torchrl.agents.registry import AGENTS
+    from adhoc_torchrl.experiment.report import AGENT_ORDER, COLOURS
+
+    assert sorted(AGENT_ORDER) == sorted(AGENTS)
+    assert set(COLOURS) == set(AGENT_ORDER) and len(set(COLOURS.values())) == len(COLOURS)

@@ -143,12 +143,18 @@ def load_run_checkpoint(path: Path, config: dict) -> dict[str, Any]:
         raise CheckpointError(f"checkpoint {path} is corrupt or truncated: {reason}") from None
     if not isinstance(state, dict) or state.get("format") != RUN_FORMAT:
         raise CheckpointError(f"checkpoint {path} is not a run checkpoint of this project")
-    differ = config_changes(state["config"], config)
+    refuse_other_config(f"checkpoint {path}", state["config"], config)
+    return state
+
+
+def refuse_other_config(what: str, saved: dict, config: dict) -> None:
+    """``CheckpointError`` naming the first setting that keeps ``what`` (a run saved with
+    ``saved``) from going on as a run of ``config``; nothing where none does."""
+    differ = config_changes(saved, config)
     if differ:
         key = differ[0]
-        saved, here = flat_config(state["config"]), flat_config(config)
-        raise CheckpointError(f"checkpoint {path} belongs to another config: {key}={saved.get(key)!r} there, {here.get(key)!r} here")
-    return state
+        raise CheckpointError(f"{what} belongs to another config: {key}={flat_config(saved).get(key)!r} there, "
+                              f"{flat_config(config).get(key)!r} here")
 
 
 def evaluated(evaluations: list[dict]) -> list[int]:
@@ -176,11 +182,7 @@ def run_is_complete(cfg, run_dir: Path) -> bool:
         done, saved_config = evaluated(saved["evaluations"]), saved["config"]
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise CheckpointError(f"{results} is unreadable and the run has no checkpoint: {type(error).__name__}") from None
-    differ = config_changes(saved_config, config)
-    if differ:
-        key = differ[0]
-        raise CheckpointError(f"{results} belongs to another config: {key}={flat_config(saved_config).get(key)!r} there, "
-                              f"{flat_config(config).get(key)!r} here")
+    refuse_other_config(str(results), saved_config, config)
     if done != schedule(cfg.train.evaluate_after):
         raise CheckpointError(f"{results} is of a run that stopped after {done} and has no checkpoint to resume from: "
                               f"move the directory away to run it again")

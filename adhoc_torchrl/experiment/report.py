@@ -33,7 +33,8 @@ from adhoc_torchrl.experiment import figures, statistics
 from adhoc_torchrl.experiment.checkpoint import flat_config
 
 AGENT_ORDER = ["mcts", "mcts_plus", "mcts_true_team", "mcts_library", "plastic", "plastic_nn", "dqn", "handcoded", "random"]
-COLOURS = dict(zip(AGENT_ORDER, ["#1f77b4", "#17becf", "#9467bd", "#ff7f0e", "#2ca02c", "#d62728", "#7f7f7f", "#8c564b"]))
+COLOURS = {"mcts": "#1f77b4", "mcts_plus": "#aec7e8", "mcts_true_team": "#17becf", "mcts_library": "#9467bd",
+           "plastic": "#ff7f0e", "plastic_nn": "#2ca02c", "dqn": "#d62728", "handcoded": "#7f7f7f", "random": "#8c564b"}
 HATCHES = ["", "//", "..", "xx"]
 COLUMNS = ["agent", "team", "world", "variant", "seed", "after_episodes", "mean", "low", "high", "capped", "episodes",
            "confidence", "kind"]  # kind: "seed" (a run's own t-interval), "mean" or "iqm" (across seeds, bootstrap CI)
