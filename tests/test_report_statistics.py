@@ -97,6 +97,18 @@ def test_a_clearly_better_agent_improves_with_probability_near_1_and_a_copy_with
     assert (tmp_path / "improvement_50.png").exists()
 
 
+def test_a_difference_of_means_has_the_bootstrap_interval_of_two_independent_sets():
+    x, y = [10.0, 14.0, 9.0, 12.0, 15.0], [20.0, 18.0, 25.0, 21.0, 19.0]
+    gain = statistics.difference(x, y, seed=0)
+    assert gain.point == pytest.approx(np.mean(y) - np.mean(x)) and gain.n == 5
+    # each set resampled on its own: about the normal interval of the two means' plug-in variances
+    half = 1.96 * np.sqrt(np.var(x) / len(x) + np.var(y) / len(y))
+    assert (gain.high - gain.low) / 2 == pytest.approx(half, rel=0.2)
+    assert gain.low > 0 and statistics.difference(y, x, seed=0).high < 0
+    same = statistics.difference(x, x, seed=0)
+    assert same.point == 0 and same.low < 0 < same.high
+
+
 def test_the_bootstrap_is_seeded_same_results_same_report(tmp_path):
     write_table(tmp_path)
     assert report([str(tmp_path), "--out", str(tmp_path / "a")]) == 0

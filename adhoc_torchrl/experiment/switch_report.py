@@ -17,13 +17,23 @@ model's held-out exact-next-state share over the ``WINDOW`` episodes before and 
 the switch; the library's spawns in the new team's phase and, back to a team met
 before, the episodes until its belief in that team's model is above 0.9) and ``switch.png`` (scores by checkpoint, with the fresh runs
 drawn from the switch on; the world model's held-out accuracy; the library's belief).
+
+Where several seeds ran, it adds the reuse section to ``switch.md`` and ``reuse.png``: for
+each agent, world and first switch (at ``E`` to ``T``), the switched runs' mean steps ``k``
+episodes into ``T`` (their checkpoint ``E + k``) beside the fresh runs' of the same agent
+after ``k`` episodes with ``T``, each as the mean over seeds with a bootstrap CI, and the
+gain (fresh minus switched: steps the task learned before the switch saves) with its CI.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
+
+from adhoc_torchrl.experiment.figures import pyplot
+from adhoc_torchrl.experiment.statistics import CONFIDENCE, REPS, Estimate, cell_estimates, difference
 
 WINDOW = 10  # episodes either side of a switch for the world model's accuracy, and the curves' moving average
 
@@ -54,9 +64,24 @@ def load_run(results_path: Path) -> dict:
         switches.append((start, str(following)))
     return {
         "name": results_path.parent.name, "agent": results["agent"], "world": int(results["world"]),
-        "team": results["team"], "first_team": str(schedule[0][0]) if schedule else results["team"],
-        "switches": switches, "evaluations": results["evaluations"], "scalars": scalars(results_path.parent),
+        "seed": results.get("seed"), "team": results["team"],
+        "first_team": str(schedule[0][0]) if schedule else results["team"], "switches": switches,
+        "evaluations": results["evaluations"],
+        "scalars": scalars(results_path.parent) if switches else {},  # only the switched runs' are drawn
     }
+
+
+def fresh_reference(runs: list[dict], run: dict, team: str) -> dict | None:
+    """The fresh run a switch of ``run`` to ``team`` is measured against: one with that team
+    in the same world, of the same agent and seed where there is one, else of the same agent,
+    else any (a library agent's fresh counterpart is the agent it extends)."""
+    fresh = [r for r in runs if not r["switches"] and (r["world"], r["team"]) == (run["world"], team)]
+    for matches in (lambda r: (r["agent"], r["seed"]) == (run["agent"], run["seed"]),
+                    lambda r: r["agent"] == run["agent"], lambda r: True):
+        found = [r for r in fresh if matches(r)]
+        if found:
+            return found[0]
+    return None
 
 
 def latest(evaluations: list[dict]) -> dict:
@@ -78,7 +103,6 @@ def window_mean(series: dict[int, float], first: int, last: int) -> float | None
 
 
 def switch_rows(runs: list[dict]) -> list[dict]:
-    fresh = {(r["world"], r["team"]): r for r in runs if not r["switches"]}
     rows = []
     for run in runs:
         if not run["switches"]:
@@ -102,7 +126,7 @@ def switch_rows(runs: list[dict]) -> list[dict]:
                 before = [e for e in run["evaluations"] if e.get("team") == team and e["after_episodes"] <= episode]
                 reference = latest(before)["high"] if before else None
             else:
-                other = fresh.get((run["world"], team))
+                other = fresh_reference(runs, run, team)
                 reference = latest(other["evaluations"])["high"] if other else None
             met[team] = episode
             rows.append({
@@ -123,6 +147,97 @@ def episode_before(met: dict[str, int], team: str, switches: list[tuple[int, str
     starts = sorted([0, *(e for e, _ in switches)])
     later = [s for s in starts if s > met[team]]
     return later[0] if later else met[team]
+
+
+def mean_over_seeds(values: list[float], seed: int, reps: int) -> Estimate:
+    """The mean of the seeds' means with its bootstrap CI (none from one seed)."""
+    if len(values) == 1:
+        return Estimate(values[0], math.nan, math.nan, 1)
+    return cell_estimates({"runs": values}, seed, reps)["runs"]["mean"]
+
+
+def verdict(gain: Estimate) -> str:
+    """What the gain's interval says: the switched agent ahead, behind, or neither."""
+    if gain.n < 2:
+        return "one seed: not shown"
+    if gain.low > 0:
+        return "fewer steps after the switch"
+    if gain.high < 0:
+        return "more steps after the switch"
+    return "within noise"
+
+
+def reuse_rows(runs: list[dict], seed: int = 0, reps: int = REPS) -> list[dict]:
+    """Per agent, world and first switch (``E`` to ``T``), and per ``k`` at which both a
+    switched run (checkpoint ``E + k``, playing ``T``) and a fresh run of the same agent with
+    ``T`` (checkpoint ``k``) were evaluated: both means over seeds and the gain, fresh minus
+    switched, each with its bootstrap CI."""
+    groups: dict[tuple, list[dict]] = {}
+    for run in runs:
+        if run["switches"]:
+            groups.setdefault((run["agent"], run["world"], *run["switches"][0]), []).append(run)
+    rows = []
+    for (agent, world, start, team), switched in groups.items():
+        fresh = [r for r in runs if not r["switches"] and (r["agent"], r["world"], r["team"]) == (agent, world, team)]
+        after: dict[int, tuple[list[float], list[float]]] = {}
+        for run in switched:
+            for e in run["evaluations"]:
+                if e["after_episodes"] > start and e.get("team", team) == team:
+                    after.setdefault(e["after_episodes"] - start, ([], []))[0].append(e["mean"])
+        for run in fresh:
+            for e in run["evaluations"]:
+                if e["after_episodes"] in after:
+                    after[e["after_episodes"]][1].append(e["mean"])
+        for k, (moved, new) in sorted(after.items()):
+            if new:
+                rows.append({"agent": agent, "world": world, "switch": f"to {team} after {start}", "k": k,
+                             "switched": mean_over_seeds(moved, seed, reps), "fresh": mean_over_seeds(new, seed, reps),
+                             "gain": difference(moved, new, seed, reps)})
+    return rows
+
+
+def _estimate(e: Estimate) -> str:
+    return f"{e.point:.2f} (one seed)" if e.n < 2 else f"{e} (n = {e.n})"
+
+
+def reuse_markdown(rows: list[dict], reps: int = REPS) -> str:
+    lines = ["", "## Reuse across seeds", "",
+             f"k episodes into the new team: the switched runs' mean steps at their checkpoint E + k beside the "
+             f"fresh runs' (the same agent with that team from the start) after k, each the mean over seeds with a "
+             f"{CONFIDENCE:.0%} bootstrap CI ({reps} resamples), and the gain, fresh minus switched (positive: the "
+             f"task learned before the switch saves steps), with a CI that resamples each set of seeds.", "",
+             "| agent | world | switch | k | switched | fresh | gain (fresh - switched) | verdict |",
+             "| --- | ---: | --- | ---: | ---: | ---: | ---: | --- |"]
+    for r in rows:
+        lines.append(f"| {r['agent']} | {r['world']} | {r['switch']} | {r['k']} | {_estimate(r['switched'])} | "
+                     f"{_estimate(r['fresh'])} | {_estimate(r['gain'])} | {verdict(r['gain'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def reuse_figure(rows: list[dict], path: Path) -> None:
+    """Per world and switch: each agent's switched (solid) and fresh (dashed) mean steps
+    against episodes with the new team, with their CI bands."""
+    plt = pyplot()
+    panels = list(dict.fromkeys((r["world"], r["switch"]) for r in rows))
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 3.8), squeeze=False)
+    for ax, (world, switch) in zip(axes[0], panels):
+        agents = list(dict.fromkeys(r["agent"] for r in rows if (r["world"], r["switch"]) == (world, switch)))
+        for i, agent in enumerate(agents):
+            mine = [r for r in rows if (r["agent"], r["world"], r["switch"]) == (agent, world, switch)]
+            ks = [r["k"] for r in mine]
+            for kind, style in (("switched", "-"), ("fresh", "--")):
+                estimates = [r[kind] for r in mine]
+                ax.plot(ks, [e.point for e in estimates], style, marker="o", ms=3, color=f"C{i}", label=f"{agent} {kind}")
+                ax.fill_between(ks, [e.low for e in estimates], [e.high for e in estimates], color=f"C{i}", alpha=0.15,
+                                linewidth=0)
+        ax.set_xscale("log")
+        ax.set_xlabel("training episodes with the new team")
+        ax.set_ylabel(f"mean steps to capture over seeds\n(band: {CONFIDENCE:.0%} bootstrap CI)")
+        ax.set_title(f"{world}x{world}, {switch}", fontsize="medium")
+        ax.legend(fontsize="x-small")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def _show(value, digits: int = 3) -> str:
@@ -150,11 +265,7 @@ def moving_average(series: dict[int, float]) -> tuple[list[int], list[float]]:
 
 
 def figure(runs: list[dict], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     switched = [r for r in runs if r["switches"]]
     library = [r for r in switched if any(t.startswith("library/belief_") for t in r["scalars"])]
     fig, axes = plt.subplots(1, 2 + bool(library), figsize=(5.2 * (2 + bool(library)), 3.8))
@@ -213,10 +324,16 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or args.dirs[0]
     out.mkdir(parents=True, exist_ok=True)
     table = markdown(switch_rows(runs))
+    written = [out / "switch.md", out / "switch.png"]
+    reuse = reuse_rows(runs)
+    if any(r["gain"].n > 1 for r in reuse):
+        table += reuse_markdown(reuse)
+        reuse_figure(reuse, out / "reuse.png")
+        written.append(out / "reuse.png")
     (out / "switch.md").write_text(table)
     figure(runs, out / "switch.png")
     print(table)
-    print(f"wrote {out / 'switch.md'} and {out / 'switch.png'}")
+    print(f"wrote {', '.join(map(str, written))}")
     return 0
 
 
