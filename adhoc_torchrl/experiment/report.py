@@ -67,7 +67,8 @@ def _read(path: Path) -> list[dict]:
         for evaluation in results["evaluations"]:
             row = {"agent": str(results["agent"]), "team": str(results["team"]), "world": int(results["world"]),
                    "seed": int(results.get("seed", 0)), "after_episodes": int(evaluation["after_episodes"]),
-                   "config": config, "kind": "seed"}
+                   "config": config, "kind": "seed", "learns": bool(results.get("learns", True)),
+                   "steps": [int(s) for s in evaluation.get("steps", [])]}
             for key in ("mean", "low", "high"):
                 row[key] = float(evaluation[key])
             row["capped"], row["episodes"] = int(evaluation["capped"]), int(evaluation["episodes"])

@@ -144,16 +144,22 @@ def improvement(x_tasks: list[list[float]], y_tasks: list[list[float]], seed: in
                     max(len(runs) for runs in x_tasks + y_tasks))  # an interval where some task has seeds to resample
 
 
-def _difference_of_means(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    return np.array([y.mean() - x.mean()])
+def contrast(sets: list[list[float]], weights: list[float], seed: int, reps: int = REPS) -> Estimate:
+    """``sum(w * mean(set))`` over independent sets of runs (a difference of means is the
+    weights -1, 1), with a bootstrap CI that resamples each set over its own runs; ``n`` is
+    the smallest set's size."""
+    w = np.asarray(weights, dtype=float)
+
+    def weighted(*arrays: np.ndarray) -> np.ndarray:
+        return np.array([float(w @ np.array([a.mean() for a in arrays]))])
+
+    points, intervals = interval_estimates([np.asarray(s, dtype=float) for s in sets], weighted, seed, reps)
+    return Estimate(float(points[0]), float(intervals[0, 0]), float(intervals[1, 0]), min(len(s) for s in sets))
 
 
 def difference(x_runs: list[float], y_runs: list[float], seed: int, reps: int = REPS) -> Estimate:
-    """The mean of ``y_runs`` minus the mean of ``x_runs`` (two independent sets of runs),
-    with a bootstrap CI that resamples each set over its own runs."""
-    points, intervals = interval_estimates([np.asarray(x_runs, dtype=float), np.asarray(y_runs, dtype=float)],
-                                           _difference_of_means, seed, reps)
-    return Estimate(float(points[0]), float(intervals[0, 0]), float(intervals[1, 0]), min(len(x_runs), len(y_runs)))
+    """The mean of ``y_runs`` minus the mean of ``x_runs``, two independent sets of runs."""
+    return contrast([x_runs, y_runs], [-1.0, 1.0], seed, reps)
 
 
 def aggregate_figure(estimates: dict[str, dict[str, Estimate]], colours: dict[str, str], title: str, path: Path) -> Path:

@@ -171,7 +171,7 @@ def reuse_rows(runs: list[dict], seed: int = 0, reps: int = REPS) -> list[dict]:
     """Per agent, world and first switch (``E`` to ``T``), and per ``k`` at which both a
     switched run (checkpoint ``E + k``, playing ``T``) and a fresh run of the same agent with
     ``T`` (checkpoint ``k``) were evaluated: both means over seeds and the gain, fresh minus
-    switched, each with its bootstrap CI."""
+    switched, each with its bootstrap CI, and the seeds' means behind them."""
     groups: dict[tuple, list[dict]] = {}
     for run in runs:
         if run["switches"]:
@@ -191,8 +191,8 @@ def reuse_rows(runs: list[dict], seed: int = 0, reps: int = REPS) -> list[dict]:
         for k, (moved, new) in sorted(after.items()):
             if new:
                 rows.append({"agent": agent, "world": world, "switch": f"to {team} after {start}", "k": k,
-                             "switched": mean_over_seeds(moved, seed, reps), "fresh": mean_over_seeds(new, seed, reps),
-                             "gain": difference(moved, new, seed, reps)})
+                             "switched_runs": moved, "fresh_runs": new, "switched": mean_over_seeds(moved, seed, reps),
+                             "fresh": mean_over_seeds(new, seed, reps), "gain": difference(moved, new, seed, reps)})
     return rows
 
 

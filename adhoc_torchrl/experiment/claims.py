@@ -1,0 +1,210 @@
+"""The thesis's four claims tested on the several-seeds table and the team-switch runs.
+
+    python -m adhoc_torchrl.experiment.claims TABLE_DIR [--switch DIR ...] [--out DIR]
+
+Each claim is a contrast of mean steps to capture (lower is better) with a bootstrap CI
+(``statistics.contrast``): a learning agent's sample is its seeds' means, so its interval
+is across training runs; an agent that learns nothing runs one seed and its sample is that
+run's evaluation episodes. A cell whose learning agent has one seed gives no verdict. A
+claim holds in a cell only where its interval separates as the test below says, fails
+where it separates the other way, and is "not shown" otherwise.
+
+- (a) ``mcts`` is comparable to ``plastic``: after ``FINAL`` episodes, the interval of
+  ``mcts - plastic`` lies within ``MARGIN`` of ``plastic``'s mean steps either side.
+  Fails where it lies wholly beyond the margin.
+- (b) the gap comes from learning the teammates: after ``FINAL``, along both paths of the
+  2x2 (``plastic``, ``plastic_nn``, ``mcts_true_team``, ``mcts``) the teammate model costs
+  more steps than the world model (``(mcts - mcts_true_team) - (mcts_true_team - plastic)``
+  and ``(plastic_nn - plastic) - (mcts - plastic_nn)``, both intervals above 0). Fails where
+  both lie below 0.
+- (c) ``dqn`` takes far longer to learn: ``dqn`` after ``FINAL`` episodes still takes more
+  steps than ``mcts`` after ``EARLY`` (the interval of the difference above 0): more than
+  ``FINAL / EARLY`` times the training. Fails where it lies below 0.
+- (d) a modelled task is reused when the team changes, which ``dqn`` cannot do: ``k``
+  episodes after the switch, ``mcts``'s gain over a fresh ``mcts`` (fresh minus switched)
+  lies above 0, and above ``dqn``'s gain over a fresh ``dqn``. Fails where ``mcts``'s gain
+  lies below 0. Tested at the first ``k`` the runs share; every ``k`` is shown.
+
+Writes ``claims.md``: a summary row per claim, then each claim's table.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from adhoc_torchrl.experiment import report, switch_report
+from adhoc_torchrl.experiment.statistics import CONFIDENCE, REPS, Estimate, contrast
+
+FINAL, EARLY = 200, 50  # the table's last checkpoint, and the one (c) holds dqn's last against
+MARGIN = 0.10  # (a): "comparable" is within this share of plastic's mean steps
+HELD, FAILED, NOT_SHOWN = "held", "not held", "not shown"
+
+
+class ClaimsError(ValueError):
+    """Nothing to test; the message is one line."""
+
+
+def samples(rows: list[dict]) -> dict[tuple, list[float]]:
+    """(agent, team, world, after) -> the sample a contrast resamples: the seeds' means of a
+    learning agent with more than one seed, the episodes' steps of an agent that learns
+    nothing; cells with one seed of a learning agent are left out."""
+    cells: dict[tuple, list[dict]] = {}
+    for r in rows:
+        cells.setdefault((r["agent"], r["team"], r["world"], r["after_episodes"]), []).append(r)
+    out = {}
+    for key, runs in cells.items():
+        if len({r["variant"] for r in runs}) > 1:
+            continue  # several experiments in one cell: none of them is the table's
+        if len(runs) > 1:
+            out[key] = [r["mean"] for r in runs]
+        elif not runs[0]["learns"] and runs[0]["steps"]:
+            out[key] = [float(s) for s in runs[0]["steps"]]
+    return out
+
+
+def overall(verdicts: list[str]) -> str:
+    """A claim over its cells: held or not held where every cell says so, else the count."""
+    if not verdicts:
+        return f"{NOT_SHOWN} (no cell has the runs)"
+    if all(v == verdicts[0] for v in verdicts) and verdicts[0] in (HELD, FAILED):
+        return f"{verdicts[0]} in all {len(verdicts)} cells"
+    counts = ", ".join(f"{verdict} in {verdicts.count(verdict)}" for verdict in (HELD, FAILED, NOT_SHOWN)
+                       if verdict in verdicts)
+    return f"{NOT_SHOWN} as a whole: {counts} of {len(verdicts)} cells"
+
+
+def _cells(data: dict[tuple, list[float]], agents: list[tuple[str, int]]) -> list[tuple[str, int]]:
+    """The (team, world) cells where every (agent, checkpoint) has a sample."""
+    found = {(t, w) for (_, t, w, _) in data}
+    return sorted(c for c in found if all((a, *c, after) in data for a, after in agents))
+
+
+def _e(e: Estimate) -> str:
+    return f"{e.point:+.2f} [{e.low:+.2f}, {e.high:+.2f}]"
+
+
+def claim_a(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
+    lines = ["| team | world | mcts | plastic | mcts - plastic | margin | verdict |", "| --- | ---: | ---: | ---: | ---: | ---: | --- |"]
+    verdicts = []
+    for team, world in _cells(data, [("mcts", FINAL), ("plastic", FINAL)]):
+        mcts, plastic = data[("mcts", team, world, FINAL)], data[("plastic", team, world, FINAL)]
+        d = contrast([mcts, plastic], [1.0, -1.0], seed, reps)
+        margin = MARGIN * sum(plastic) / len(plastic)
+        verdict = HELD if -margin < d.low and d.high < margin else FAILED if d.low > margin or d.high < -margin else NOT_SHOWN
+        verdicts.append(verdict)
+        lines.append(f"| {team} | {world} | {sum(mcts) / len(mcts):.2f} (n = {len(mcts)}) | {sum(plastic) / len(plastic):.2f} | "
+                     f"{_e(d)} | ±{margin:.2f} | {verdict} |")
+    return overall(verdicts), lines
+
+
+def claim_b(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
+    agents = ["plastic", "plastic_nn", "mcts_true_team", "mcts"]
+    lines = ["| team | world | teammates cost, learned world (mcts - mcts_true_team) | world costs, true team "
+             "(mcts_true_team - plastic) | excess | teammates cost, true rules (plastic_nn - plastic) | world costs, "
+             "learned team (mcts - plastic_nn) | excess | verdict |",
+             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |"]
+    verdicts = []
+    for team, world in _cells(data, [(a, FINAL) for a in agents]):
+        p, nn, tt, m = (data[(a, team, world, FINAL)] for a in agents)
+        paths = [
+            [contrast([m, tt], [1, -1], seed, reps), contrast([tt, p], [1, -1], seed, reps),
+             contrast([m, tt, p], [1, -2, 1], seed, reps)],
+            [contrast([nn, p], [1, -1], seed, reps), contrast([m, nn], [1, -1], seed, reps),
+             contrast([nn, p, m], [2, -1, -1], seed, reps)],
+        ]
+        excess = [path[2] for path in paths]
+        verdict = HELD if all(e.low > 0 for e in excess) else FAILED if all(e.high < 0 for e in excess) else NOT_SHOWN
+        verdicts.append(verdict)
+        lines.append(f"| {team} | {world} | " + " | ".join(_e(e) for path in paths for e in path) + f" | {verdict} |")
+    return overall(verdicts), lines
+
+
+def claim_c(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
+    lines = [f"| team | world | dqn after {FINAL} | mcts after {EARLY} | difference | mcts after {FINAL} | difference | verdict |",
+             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |"]
+    verdicts = []
+    for team, world in _cells(data, [("dqn", FINAL), ("mcts", EARLY), ("mcts", FINAL)]):
+        dqn, early, final = (data[key] for key in (("dqn", team, world, FINAL), ("mcts", team, world, EARLY),
+                                                    ("mcts", team, world, FINAL)))
+        late = contrast([dqn, early], [1, -1], seed, reps)
+        verdict = HELD if late.low > 0 else FAILED if late.high < 0 else NOT_SHOWN
+        verdicts.append(verdict)
+        lines.append(f"| {team} | {world} | {sum(dqn) / len(dqn):.2f} | {sum(early) / len(early):.2f} | {_e(late)} | "
+                     f"{sum(final) / len(final):.2f} | {_e(contrast([dqn, final], [1, -1], seed, reps))} | {verdict} |")
+    return overall(verdicts), lines
+
+
+def claim_d(runs: list[dict], seed: int, reps: int) -> tuple[str, list[str]]:
+    rows = {(r["agent"], r["world"], r["switch"], r["k"]): r for r in switch_report.reuse_rows(runs, seed, reps)}
+    lines = ["| world | switch | k | mcts gain (fresh - switched) | dqn gain | mcts gain - dqn gain | verdict |",
+             "| ---: | --- | ---: | ---: | ---: | ---: | --- |"]
+    first = None
+    for agent, world, switch, k in sorted(rows, key=lambda key: (key[1], key[2], key[3])):
+        other = rows.get(("dqn", world, switch, k))
+        if agent != "mcts" or other is None:
+            continue
+        mine = rows[(agent, world, switch, k)]
+        if min(len(mine["switched_runs"]), len(mine["fresh_runs"]), len(other["switched_runs"]), len(other["fresh_runs"])) < 2:
+            verdict, beyond = NOT_SHOWN + " (one seed)", None
+        else:
+            beyond = contrast([mine["fresh_runs"], mine["switched_runs"], other["fresh_runs"], other["switched_runs"]],
+                              [1, -1, -1, 1], seed, reps)
+            gain = mine["gain"]
+            verdict = HELD if gain.low > 0 and beyond.low > 0 else FAILED if gain.high < 0 else NOT_SHOWN
+        first = first or verdict
+        lines.append(f"| {world} | {switch} | {k} | {_e(mine['gain'])} | {_e(other['gain'])} | "
+                     f"{'-' if beyond is None else _e(beyond)} | {verdict} |")
+    return (f"{first} at the first shared k" if first else f"{NOT_SHOWN} (no mcts and dqn switch runs)"), lines
+
+
+TESTS = {
+    "(a) the learned agent is comparable to PLASTIC-Model": (
+        f"after {FINAL} episodes, mcts - plastic within ±{MARGIN:.0%} of plastic's mean steps", claim_a),
+    "(b) the gap comes from learning the teammates": (
+        f"after {FINAL} episodes, the teammate model costs more steps than the world model on both paths of the 2x2",
+        claim_b),
+    "(c) DQN takes far longer to learn": (f"dqn after {FINAL} episodes takes more steps than mcts after {EARLY}", claim_c),
+}
+SWITCH_TEST = ("(d) the modelled task is reused when the team changes, which DQN cannot do",
+               "k episodes after the switch, mcts's gain over a fresh mcts above 0 and above dqn's")
+
+
+def write(table: Path, switch_dirs: list[Path], seed: int = 0, reps: int = REPS) -> str:
+    data = samples(report.collect(table))
+    answers = [(claim, test, *check(data, seed, reps)) for claim, (test, check) in TESTS.items()]
+    paths = sorted(p for d in switch_dirs for p in d.rglob("results.json"))
+    answers.append((*SWITCH_TEST, *claim_d([switch_report.load_run(p) for p in paths], seed, reps)))
+    level = f"{CONFIDENCE:.0%}"
+    out = ["| claim | test | verdict |", "| --- | --- | --- |"]
+    out += [f"| {claim} | {test} | {verdict} |" for claim, test, verdict, _ in answers]
+    for claim, test, verdict, lines in answers:
+        out += ["", f"## {claim}", "", f"Test: {test}. {level} bootstrap CIs ({reps} resamples); verdict: {verdict}.", "",
+                *lines]
+    return "\n".join(out) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m adhoc_torchrl.experiment.claims", description=__doc__.splitlines()[0])
+    parser.add_argument("table", type=Path, help="the several-seeds table's runs (or its published runs/)")
+    parser.add_argument("--switch", type=Path, nargs="*", default=[], help="run directories of the team-switch study")
+    parser.add_argument("--out", type=Path, default=None, help="where claims.md goes (default: the table's directory)")
+    args = parser.parse_args(argv)
+    try:
+        missing = next((d for d in [args.table, *args.switch] if not d.is_dir()), None)
+        if missing is not None:
+            raise ClaimsError(f"{missing} is not a directory")
+        text = write(args.table, args.switch)
+    except (ClaimsError, report.ReportError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    out = args.out or args.table
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "claims.md").write_text(text)
+    print(text)
+    print(f"wrote {out / 'claims.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,102 @@
+"""The claims' tests on tables written by hand, where each verdict is known."""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from adhoc_torchrl.experiment import claims
+from adhoc_torchrl.experiment.report import collect
+
+PLASTIC_STEPS = [18, 22] * 50  # mean 20, the margin of (a) 2 steps
+# (team, agent) -> {checkpoint: each seed's mean}
+LEARNERS = {
+    ("greedy", "mcts"): {50: [40.0, 41.0, 42.0], 200: [26.9, 27.0, 27.1]},  # 7 steps behind plastic
+    ("greedy", "mcts_true_team"): {200: [20.9, 21.0, 21.1]},  # teammates cost 6, the world 1
+    ("greedy", "plastic_nn"): {200: [25.9, 26.0, 26.1]},
+    ("greedy", "dqn"): {200: [50.0, 51.0, 52.0]},  # after 200 still behind mcts after 50
+    ("aware", "mcts"): {50: [35.0, 36.0, 37.0], 200: [19.9, 20.0, 20.1]},  # level with plastic
+    ("aware", "mcts_true_team"): {200: [19.0, 20.0, 21.0]},  # nothing to tell the models apart
+    ("aware", "plastic_nn"): {200: [19.0, 20.0, 21.0]},
+    ("aware", "dqn"): {200: [30.0, 31.0, 32.0]},  # ahead of mcts after 50
+}
+
+
+def write(root, name, agent, team, evaluations, seed=0, learns=True, schedule=()):
+    run = root / name
+    run.mkdir(parents=True)
+    rows = [{"after_episodes": after, "team": team.split("_then_")[-1] if after > 100 else team.split("_then_")[0],
+             "mean": mean, "low": mean - 1, "high": mean + 1, "capped": 0, "episodes": len(steps) or 100,
+             "confidence": 0.9, "steps": steps} for after, mean, steps in evaluations]
+    results = {"agent": agent, "team": team, "world": 5, "seed": seed, "learns": learns, "evaluations": rows,
+               "config": {"seed": seed, "agent": {"name": agent}, "train": {"team_schedule": [list(s) for s in schedule]}}}
+    (run / "results.json").write_text(json.dumps(results))
+
+
+@pytest.fixture
+def table(tmp_path):
+    root = tmp_path / "table"
+    for team in ("greedy", "aware"):
+        write(root, f"plastic_{team}", "plastic", team, [(200, 20.0, PLASTIC_STEPS)], learns=False)
+    for (team, agent), checkpoints in LEARNERS.items():
+        for seed in range(3):
+            write(root, f"{agent}_{team}_seed{seed}", agent, team,
+                  [(after, means[seed], []) for after, means in checkpoints.items()], seed=seed)
+    return root
+
+
+@pytest.fixture
+def switch(tmp_path):
+    """Three seeds of mcts and dqn switched from greedy to aware after 100, and fresh with aware:
+    mcts's switched runs 20 steps ahead of its fresh ones one episode in, dqn's one behind."""
+    root = tmp_path / "switch"
+    for seed in range(3):
+        for agent, switched, fresh in (("mcts", 10.0, 30.0), ("dqn", 51.0, 50.0)):
+            write(root, f"{agent}_switched_{seed}", agent, "greedy_then_aware", [(101, switched + seed, [])], seed=seed,
+                  schedule=(("greedy", 100), ("aware", 10)))
+            write(root, f"{agent}_fresh_{seed}", agent, "aware", [(1, fresh + seed, [])], seed=seed)
+    return root
+
+
+def test_a_learning_agent_is_sampled_by_its_seeds_and_one_that_learns_nothing_by_its_episodes(table, tmp_path):
+    data = claims.samples(collect(table))
+    assert data[("mcts", "greedy", 5, 200)] == [26.9, 27.0, 27.1]
+    assert data[("plastic", "greedy", 5, 200)] == [float(s) for s in PLASTIC_STEPS]
+    write(tmp_path / "one", "mcts_0", "mcts", "greedy", [(200, 27.0, [20] * 100)])
+    assert claims.samples(collect(tmp_path / "one")) == {}  # one training run: no interval across runs
+
+
+def test_each_claim_holds_fails_or_is_not_shown_where_its_intervals_say(table, switch):
+    data = claims.samples(collect(table))
+    verdict_a, rows_a = claims.claim_a(data, seed=0, reps=500)
+    assert [r.rsplit("|", 2)[-2].strip() for r in rows_a[2:]] == ["held", "not held"]  # aware first, then greedy
+    assert verdict_a == "not shown as a whole: held in 1, not held in 1 of 2 cells"
+    verdict_b, rows_b = claims.claim_b(data, seed=0, reps=500)
+    assert [r.rsplit("|", 2)[-2].strip() for r in rows_b[2:]] == ["not shown", "held"]
+    assert "| greedy | 5 | +6.00 [" in rows_b[3]  # mcts - mcts_true_team
+    verdict_c, rows_c = claims.claim_c(data, seed=0, reps=500)
+    assert [r.rsplit("|", 2)[-2].strip() for r in rows_c[2:]] == ["not held", "held"]
+    assert "| +10.00 [" in rows_c[3]
+    runs = [claims.switch_report.load_run(p) for p in sorted(switch.rglob("results.json"))]
+    verdict_d, rows_d = claims.claim_d(runs, seed=0, reps=500)
+    assert verdict_d == "held at the first shared k"
+    assert "| 5 | to aware after 100 | 1 | +20.00 [" in rows_d[2] and "| -1.00 [" in rows_d[2] and "| +21.00 [" in rows_d[2]
+
+
+def test_a_claim_over_its_cells():
+    assert claims.overall(["held", "held"]) == "held in all 2 cells"
+    assert claims.overall(["not held"] * 3) == "not held in all 3 cells"
+    assert claims.overall(["not shown", "not shown"]) == "not shown as a whole: not shown in 2 of 2 cells"
+    assert claims.overall([]).startswith("not shown")
+
+
+def test_the_command_writes_every_claim(table, switch, capsys):
+    assert claims.main([str(table), "--switch", str(switch), "--out", str(table / "out")]) == 0
+    text = (table / "out" / "claims.md").read_text()
+    assert text.count("\n## ") == 4 and "| (d) the modelled task is reused" in text
+
+
+def test_a_missing_directory_is_one_line(tmp_path, capsys):
+    assert claims.main([str(tmp_path / "nowhere")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "nowhere is not a directory" in err
