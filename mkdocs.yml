@@ -16,6 +16,7 @@ nav:
   - Configuration: configuration.md
   - Experiments:
       - The thesis's table: experiments/thesis-table.md
+      - The thesis's claims: experiments/claims.md
       - Team switch at 5x5: experiments/team-switch-5.md
       - Team switch at 10x10: experiments/team-switch-10.md
       - plastic at 20x20, one tree and depth 20: experiments/plastic-20x20-search.md
