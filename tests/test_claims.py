@@ -94,6 +94,8 @@ def test_the_command_writes_every_claim(table, switch, capsys):
     assert claims.main([str(table), "--switch", str(switch), "--out", str(table / "out")]) == 0
     text = (table / "out" / "claims.md").read_text()
     assert text.count("\n## ") == 4 and "| (d) the modelled task is reused" in text
+    assert claims.main([str(table), "--out", str(table / "alone")]) == 0  # no switch runs: (d) says so
+    assert "No cell has every run this test needs." in (table / "alone" / "claims.md").read_text()
 
 
 def test_a_missing_directory_is_one_line(tmp_path, capsys):

@@ -179,8 +179,9 @@ def write(table: Path, switch_dirs: list[Path], seed: int = 0, reps: int = REPS)
     out = ["| claim | test | verdict |", "| --- | --- | --- |"]
     out += [f"| {claim} | {test} | {verdict} |" for claim, test, verdict, _ in answers]
     for claim, test, verdict, lines in answers:
+        rows = lines if len(lines) > 2 else ["No cell has every run this test needs."]
         out += ["", f"## {claim}", "", f"Test: {test}. {level} bootstrap CIs ({reps} resamples); verdict: {verdict}.", "",
-                *lines]
+                *rows]
     return "\n".join(out) + "\n"
 
 
