@@ -253,3 +253,15 @@ def test_an_interrupted_table_continues_and_is_published(extra, runs, tmp_path):
     third = start(*command)
     out, err = third.communicate(timeout=120)
     assert third.returncode == 0 and f"{len(runs)} already complete" in out, err
+
+
+@pytest.mark.skipif(not Path("/proc/self/autogroup").exists(), reason="no autogroup scheduling here")
+def test_the_sweep_s_scheduling_group_keeps_the_command_s_nice(tmp_path):
+    # a process at nice 7 starts a child in a session of its own, as the table starts its sweep
+    code = ("import os, subprocess, sys; os.nice(7); "
+            "from adhoc_torchrl.experiment.reproduce import keep_priority; "
+            "child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(30)'], start_new_session=True); "
+            "keep_priority(child.pid); print(open(f'/proc/{child.pid}/autogroup').read()); child.kill()")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split()[-2:] == ["nice", "7"]

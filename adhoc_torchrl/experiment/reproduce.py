@@ -508,6 +508,7 @@ def main(argv: list[str] | None = None) -> int:
                 with open(args.runs / "sweep.log", "ab") as log:
                     process = subprocess.Popen([sys.executable, "-m", "adhoc_torchrl.cli", *sweep_arguments(args, sweep)],
                                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+                keep_priority(process.pid)
                 watch(process, monitor, sessions, args.every)
                 if process.returncode != 0:
                     break
@@ -533,6 +534,17 @@ def main(argv: list[str] | None = None) -> int:
         return status or 1
     publish(args, jobs, sessions, command)
     return 0
+
+
+def keep_priority(pid: int) -> None:
+    """Give the sweep's scheduling group this process's nice value. The sweep runs in a session
+    of its own (one signal stops all its jobs), and where Linux schedules by autogroup a new
+    session is a new group at nice 0 that shares the CPU equally with the others whatever its
+    processes' nice: ``nice adhoc-reproduce`` would not make the table yield to other work."""
+    try:
+        Path(f"/proc/{pid}/autogroup").write_text(str(os.nice(0)))
+    except OSError:  # no autogroup (another OS, or a kernel without it)
+        pass
 
 
 def watch(process: subprocess.Popen, monitor: Monitor, sessions: Sessions, every: float) -> None:
