@@ -81,6 +81,10 @@ def test_each_claim_holds_fails_or_is_not_shown_where_its_intervals_say(table, s
     verdict_d, rows_d = claims.claim_d(runs, seed=0, reps=500)
     assert verdict_d == "held at the first shared k"
     assert "| 5 | to aware after 100 | 1 | +20.00 [" in rows_d[2] and "| -1.00 [" in rows_d[2] and "| +21.00 [" in rows_d[2]
+    for run in runs:  # dqn's switched runs now far ahead of its fresh ones: it reuses more than mcts
+        if run["agent"] == "dqn" and run["switches"]:
+            run["evaluations"][0]["mean"] -= 45.0
+    assert claims.claim_d(runs, seed=0, reps=500)[0] == "not held at the first shared k"
 
 
 def test_a_claim_over_its_cells():

@@ -23,7 +23,8 @@ where it separates the other way, and is "not shown" otherwise.
 - (d) a modelled task is reused when the team changes, which ``dqn`` cannot do: ``k``
   episodes after the switch, ``mcts``'s gain over a fresh ``mcts`` (fresh minus switched)
   lies above 0, and above ``dqn``'s gain over a fresh ``dqn``. Fails where ``mcts``'s gain
-  lies below 0. Tested at the first ``k`` the runs share; every ``k`` is shown.
+  lies below 0, or below ``dqn``'s. Tested at the first ``k`` the runs share; every ``k`` is
+  shown.
 
 Writes ``claims.md``: a summary row per claim, then each claim's table.
 """
@@ -151,7 +152,7 @@ def claim_d(runs: list[dict], seed: int, reps: int) -> tuple[str, list[str]]:
             beyond = contrast([mine["fresh_runs"], mine["switched_runs"], other["fresh_runs"], other["switched_runs"]],
                               [1, -1, -1, 1], seed, reps)
             gain = mine["gain"]
-            verdict = HELD if gain.low > 0 and beyond.low > 0 else FAILED if gain.high < 0 else NOT_SHOWN
+            verdict = HELD if gain.low > 0 and beyond.low > 0 else FAILED if gain.high < 0 or beyond.high < 0 else NOT_SHOWN
         first = first or verdict
         lines.append(f"| {world} | {switch} | {k} | {_e(mine['gain'])} | {_e(other['gain'])} | "
                      f"{'-' if beyond is None else _e(beyond)} | {verdict} |")
