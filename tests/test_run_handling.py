@@ -11,6 +11,7 @@ import pytest
 import torch
 
 from adhoc_torchrl import cli
+from adhoc_torchrl.experiment.checkpoint import Terminated, raise_pending, sigterm_as_interrupt
 from adhoc_torchrl.experiment.config import compose_config
 from adhoc_torchrl.experiment.protocol import Experiment, run
 from adhoc_torchrl.machine import available_cores
@@ -130,6 +131,28 @@ def interrupted_run(args, run_dir: Path, signum, cwd: Path) -> subprocess.Comple
 
 
 SLOW = ["agent=mcts", "world=5", "planner.playouts=64", "planner.precision=fp32", "eval.episodes=20", "logger.tensorboard=false"]
+
+
+@pytest.mark.parametrize("signum, kind", [(signal.SIGTERM, Terminated), (signal.SIGINT, KeyboardInterrupt)])
+def test_a_signal_dropped_where_it_landed_stops_the_run_at_the_next_safe_point(signum, kind):
+    with sigterm_as_interrupt():
+        try:  # as a ctypes callback (numba compiling) prints and drops the exception
+            os.kill(os.getpid(), signum)
+            time.sleep(1)
+        except KeyboardInterrupt:
+            pass
+        with pytest.raises(kind):
+            raise_pending()
+    raise_pending()  # outside: nothing pending
+
+
+def test_an_ignored_sigint_stays_ignored():
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with sigterm_as_interrupt():
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @pytest.mark.slow

@@ -33,20 +33,39 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM (a cluster's pre-emption): stops the run like Ctrl-C, told apart by its exit code."""
 
 
+_PENDING: list[KeyboardInterrupt] = []  # the interrupt of a signal received inside sigterm_as_interrupt
+
+
 @contextmanager
 def sigterm_as_interrupt() -> Iterator[None]:
-    """Let SIGTERM stop the run like Ctrl-C does (from the main thread, the only one that may)."""
+    """Let SIGTERM stop the run like Ctrl-C does (from the main thread, the only one that may).
+
+    Both signals' interrupts are also kept for ``raise_pending``: one that lands inside a
+    ctypes callback (numba's compiler calls back into Python while it builds the fused
+    step's kernels) is printed and dropped there, and the run would go on."""
 
     def interrupt(signum, frame):
-        raise Terminated
+        _PENDING.append(Terminated() if signum == signal.SIGTERM else KeyboardInterrupt())
+        raise _PENDING[-1]
 
     main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, interrupt) if main else None
+    # a SIGINT ignored (a background job of a script) stays ignored
+    caught = [signal.SIGTERM] + ([signal.SIGINT] if main and signal.getsignal(signal.SIGINT) is not signal.SIG_IGN else [])
+    previous = {s: signal.signal(s, interrupt) for s in caught} if main else {}
     try:
         yield
     finally:
-        if main:
-            signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        _PENDING.clear()
+
+
+def raise_pending() -> None:
+    """Raise the interrupt of a signal received earlier, where it was dropped on the way: at
+    a point the run calls often (each checkpoint, each evaluation step), so that it still
+    stops soon."""
+    if _PENDING:
+        raise _PENDING[0]
 
 
 def interrupt_behind(error: BaseException) -> KeyboardInterrupt | None:

@@ -24,7 +24,7 @@ from adhoc_torchrl.agents.base import Agent, PlannedModels
 from adhoc_torchrl.agents.registry import make_agent
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.experiment.checkpoint import (
-    CHECKPOINT, RESULTS, RUN_FORMAT, evaluated, flat_config, load_run_checkpoint, reraise_interrupt, save_atomic, sigterm_as_interrupt,
+    CHECKPOINT, RESULTS, RUN_FORMAT, evaluated, flat_config, load_run_checkpoint, raise_pending, reraise_interrupt, save_atomic, sigterm_as_interrupt,
     write_json_atomic,
 )
 from adhoc_torchrl.experiment.evaluation import Score, Unfinished, evaluation_start_states, play_episodes, summarize
@@ -134,6 +134,7 @@ class Experiment:
 
         def keep(unfinished: Unfinished) -> None:
             nonlocal last_saved, last_told
+            raise_pending()
             if time.perf_counter() - last_told >= PROGRESS_SECONDS:
                 self._progress({"after_episodes": after_episodes, "step": int(unfinished.step_count.max()),
                                 "max_steps": self.cfg.world.max_steps, "episodes": self.cfg.eval.episodes,
@@ -202,6 +203,7 @@ class Experiment:
     def _checkpoint(self) -> None:
         """Save the run and say how far it is; an unfinished evaluation's snapshot goes
         once its evaluation is in."""
+        raise_pending()
         save_atomic(self.run_dir / CHECKPOINT, self.state_dict())
         self._progress()
         unfinished = self.run_dir / UNFINISHED_EVALUATION
