@@ -1,0 +1,7 @@
+- agent='dqn'
+- seed=2
+- world='10'
+- train.team_schedule=[[greedy,100],[aware,50]]
+- train.evaluate_after=[100,101,110,125,150]
+- planner.precision=fp32
+- threads=1

@@ -1,0 +1,6 @@
+- agent='plastic'
+- world='5'
+- team='aware'
+- seed=0
+- planner.precision=fp32
+- threads=1
