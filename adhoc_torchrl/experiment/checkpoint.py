@@ -50,7 +50,7 @@ def sigterm_as_interrupt() -> Iterator[None]:
 
     main = threading.current_thread() is threading.main_thread()
     # a SIGINT ignored (a background job of a script) stays ignored
-    caught = [signal.SIGTERM] + ([signal.SIGINT] if main and signal.getsignal(signal.SIGINT) is not signal.SIG_IGN else [])
+    caught = [signal.SIGTERM] + ([signal.SIGINT] if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN else [])
     previous = {s: signal.signal(s, interrupt) for s in caught} if main else {}
     try:
         yield

@@ -146,7 +146,7 @@ def claim_d(runs: list[dict], seed: int, reps: int) -> tuple[str, list[str]]:
         if agent != "mcts" or other is None:
             continue
         mine = rows[(agent, world, switch, k)]
-        if min(len(mine["switched_runs"]), len(mine["fresh_runs"]), len(other["switched_runs"]), len(other["fresh_runs"])) < 2:
+        if min(mine["gain"].n, other["gain"].n) < 2:  # a gain's n is its smaller set's
             verdict, beyond = NOT_SHOWN + " (one seed)", None
         else:
             beyond = contrast([mine["fresh_runs"], mine["switched_runs"], other["fresh_runs"], other["switched_runs"]],
