@@ -41,9 +41,10 @@ def spread(world, states: torch.Tensor, joint: torch.Tensor) -> None:
     several cells (legal moves, illegal ones, clashes), and centre its capture head's
     logits so that it says both yes and no."""
     with torch.no_grad():
-        out = world.raw_output(states, joint)
-        world.net[-1].weight.mul_(1.5 / out.std())
-        world.net[-1].bias.mul_(1.5 / out.std())
+        scale = 1.5 / world.raw_output(states, joint).std()
+        for net in (world.net.prey, world.net.predator) if world.inputs == "egocentric" else (world.net,):
+            net[-1].weight.mul_(scale)
+            net[-1].bias.mul_(scale)
         world.capture_head.net[-1].bias.sub_(world.capture_head.logits(states).median())
 
 
@@ -63,7 +64,7 @@ def steps_of(simulator: PursuitSimulator, states: torch.Tensor, actions: torch.T
     return (*simulator.step(states, actions, g), teammates, g.get_state())
 
 
-@pytest.mark.parametrize("inputs", ["absolute", "relative"])
+@pytest.mark.parametrize("inputs", ["absolute", "relative", "egocentric"])
 @pytest.mark.parametrize("size", [5, 10, 20])
 @pytest.mark.parametrize("kind", [WorldModel, CategoricalWorldModel])
 def test_the_fused_step_is_the_torch_step(kind, size, inputs):

@@ -9,6 +9,8 @@ from adhoc_torchrl.learning.buffer import rollout_transitions
 from adhoc_torchrl.learning.learner import LearnerConfig, OnlineLearner
 from adhoc_torchrl.learning.conflicts import any_clash, clashes, resolve_conflicts
 from adhoc_torchrl.learning.teammate_model import TeammateModel
+from adhoc_torchrl.learning.features import egocentric_world_inputs
+from adhoc_torchrl.learning.networks import EntityMLP
 from adhoc_torchrl.learning.world_models import WorldModel, make_world_model
 from adhoc_torchrl.testing.play import random_play
 from adhoc_torchrl.envs.torus import deltas, manhattan, torus_tables
@@ -171,24 +173,66 @@ def test_teammate_model_fits_a_small_data_set(greedy_10x10):
 
 
 @pytest.mark.parametrize("kind", ["mse", "categorical"])
-def test_prey_relative_inputs_see_every_shift_of_a_state_alike(kind):
-    """The torus's dynamics do not depend on where the prey stands: a model reading the
-    predators' offsets from the prey gives the same output for every shift of a state
-    (across the seam too), one reading the coordinates does not."""
+@pytest.mark.parametrize("inputs", ["relative", "egocentric"])
+def test_offset_inputs_see_every_shift_of_a_state_alike(kind, inputs):
+    """The torus's dynamics do not depend on where the entities stand: a model reading
+    offsets between them gives the same output for every shift of a state (across the
+    seam too), one reading the coordinates does not."""
     states, joint = random_states(200, 10, seed=5)
     shifted = torch.remainder(states + torch.tensor([3, 7]), 10)
     torch.manual_seed(0)
-    relative, absolute = make_world_model(kind, 10, inputs="relative"), make_world_model(kind, 10)
-    assert torch.equal(relative.raw_output(states, joint), relative.raw_output(shifted, joint))
+    offsets, absolute = make_world_model(kind, 10, inputs=inputs), make_world_model(kind, 10)
+    assert torch.equal(offsets.raw_output(states, joint), offsets.raw_output(shifted, joint))
     assert not torch.allclose(absolute.raw_output(states, joint), absolute.raw_output(shifted, joint))
-    assert relative.state_inputs(states).shape == (200, 8) and absolute.state_inputs(states).shape == (200, 10)
-    with pytest.raises(ValueError, match="inputs='polar' is invalid: choose one of absolute, relative"):
+    width = {"relative": (200, 24), "egocentric": (200, 5, 24)}[inputs]
+    assert offsets.network_inputs(states, joint).shape == width
+    assert absolute.network_inputs(states, joint).shape == (200, 26)
+    with pytest.raises(ValueError, match="inputs='polar' is invalid: choose one of absolute, relative, egocentric"):
         make_world_model(kind, 10, inputs="polar")
 
 
+def test_egocentric_rows_are_each_entitys_own_view():
+    """Row by row against the definition, written out per entity: offsets wrap to the
+    shortest way round, the others come in index order with their own moves."""
+    states, joint = random_states(50, 7, seed=8)
+    rows = egocentric_world_inputs(states, joint, 7)
+
+    def offset(a, b):  # from a to b on one axis of the 7-torus
+        gap = (b - a) % 7
+        return gap - 7 if gap > 3 else gap
+
+    def one_hot(move):
+        return [1.0 if move == m else 0.0 for m in range(4)]
+
+    for b in range(50):
+        s, a = states[b].tolist(), joint[b].tolist()
+        prey = [offset(s[0][axis], s[1 + p][axis]) for p in range(4) for axis in (0, 1)]
+        expected = [prey + sum((one_hot(m) for m in a), [])]
+        for p in range(4):
+            others = [q for q in range(4) if q != p]
+            expected.append(one_hot(a[p]) + [offset(s[1 + p][axis], s[0][axis]) for axis in (0, 1)]
+                            + [offset(s[1 + p][axis], s[1 + q][axis]) for q in others for axis in (0, 1)]
+                            + sum((one_hot(a[q]) for q in others), []))
+        assert rows[b].tolist() == expected, b
+
+
+def test_egocentric_predators_share_one_network():
+    """Every predator's row goes through one network (the rules treat them alike), the
+    prey's through a network of its own."""
+    torch.manual_seed(0)
+    model = make_world_model("mse", 10, inputs="egocentric")
+    positions = torch.tensor([[[5, 5], [5, 6], [5, 4], [0, 0], [9, 9]]])
+    joint = torch.tensor([[1, 0, 2, 2]])
+    inputs = model.network_inputs(positions, joint)[0]
+    rows = model.net(inputs)
+    assert isinstance(model.net, EntityMLP)
+    assert torch.equal(model.net.predator(inputs[1:]), rows[1:]) and torch.equal(model.net.prey(inputs[:1]), rows[:1])
+    assert not torch.equal(model.net.prey(inputs[1:]), rows[1:])
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("kind, inputs", [("mse", "absolute"), ("categorical", "absolute"), ("mse", "relative"),
-                                          ("categorical", "relative")])
+@pytest.mark.parametrize("kind", ["mse", "categorical"])
+@pytest.mark.parametrize("inputs", ["absolute", "relative", "egocentric"])
 def test_predators_predicted_exactly_on_held_out_collision_free_moves(greedy_10x10, kind, inputs):
     train_set, held = greedy_10x10
     learner = OnlineLearner(10, LearnerConfig(world_model=kind, world_inputs=inputs, batch_size=128), seed=0)
@@ -198,8 +242,10 @@ def test_predators_predicted_exactly_on_held_out_collision_free_moves(greedy_10x
     free = free_predators(held, 10)
     assert free.sum() > 500
     # measured 0.85 (mse) and 0.92 (categorical) on absolute cells, 0.90 and 0.93 on the
-    # offsets from the prey: telling a free target from a blocked one is learned, not yet perfectly
-    assert exact[free].float().mean() > 0.8, exact[free].float().mean()
+    # offsets from the prey: telling a free target from a blocked one is learned, not yet
+    # perfectly; 0.996 and 0.998 from each entity's own view, where one rule serves every predator
+    floor = 0.98 if inputs == "egocentric" else 0.8
+    assert exact[free].float().mean() > floor, exact[free].float().mean()
 
 
 def test_categorical_prey_moves_uniformly_where_nothing_blocks_it():

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from adhoc_torchrl.settings import Settings, choice, integer, number
 
 WORLD_MODEL_KINDS = ("mse", "categorical")  # learning/world_models.py's WORLD_MODELS, by name
-WORLD_INPUT_KINDS = ("absolute", "relative")  # learning/features.py's WORLD_INPUTS, by name
+WORLD_INPUT_KINDS = ("absolute", "relative", "egocentric")  # learning/features.py's WORLD_INPUTS, by name
 TEAMMATE_MODEL_KINDS = ("shared", "per_slot")  # TeammateModel's slots (learning/teammate_model.py reads them here)
 
 
@@ -15,7 +15,7 @@ class LearnerConfig(Settings):
     """The ``learner`` section: the world and teammate models of the learning agents."""
 
     world_model: str = choice("mse", WORLD_MODEL_KINDS, doc="mse: the thesis's regression of the state change; categorical: a distribution per entity")
-    world_inputs: str = choice("absolute", WORLD_INPUT_KINDS, doc="absolute: the 10 coordinates (the thesis); relative: each predator's offset from the prey (the torus's dynamics do not depend on where the prey stands)")
+    world_inputs: str = choice("absolute", WORLD_INPUT_KINDS, doc="absolute: the 10 coordinates (the thesis); relative: each predator's offset from the prey (the torus's dynamics do not depend on where the prey stands); egocentric: each entity's own view (its move, its offsets to the others, their moves), one network for the prey and one shared by the predators")
     teammate_model: str = choice("shared", TEAMMATE_MODEL_KINDS, doc="shared: one network for every teammate (the thesis); per_slot: one per teammate")
     hidden: int = integer(128, minimum=1, doc="units of each hidden layer")
     lr: float = number(1e-3, low=0, low_open=True, doc="Adam learning rate")

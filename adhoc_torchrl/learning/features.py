@@ -19,6 +19,8 @@ STATE_FEATURES = 2 * NUM_ENTITIES
 RELATIVE_STATE_FEATURES = 2 * NUM_PREDATORS
 JOINT_ACTION_FEATURES = NUM_PREDATORS * NUM_MOVES
 CAPTURE_FEATURES = 2 * NUM_PREDATORS
+# a predator's own move, its offsets to the prey and to the three others, their moves
+EGOCENTRIC_FEATURES = NUM_MOVES + 2 * NUM_PREDATORS + (NUM_PREDATORS - 1) * NUM_MOVES
 DISPLACEMENTS = NUM_MOVES + 1  # up, down, left, right, stay: the rows of torus.DELTAS
 
 
@@ -92,7 +94,50 @@ def relative_state_features(positions: torch.Tensor, size: int) -> torch.Tensor:
     return signed_offset(positions[..., PREY : PREY + 1, :], positions[..., PREY + 1 :, :], size).flatten(-2).float()
 
 
-WORLD_INPUTS = {"absolute": STATE_FEATURES, "relative": RELATIVE_STATE_FEATURES}  # the state features of each kind
+def egocentric_world_inputs(positions: torch.Tensor, joint_action: torch.Tensor, size: int) -> torch.Tensor:
+    """Each entity's own view of a step: [..., 5, 2], [..., 4] -> [..., 5, 24], row e for entity e.
+
+    - Row 0, the prey: its signed toroidal offsets to predators 0..3, then the one-hot
+      joint action (8 + 16).
+    - Row 1 + p, predator p: its own move (one-hot), its offset to the prey, its offsets
+      to the other three predators in index order, then their moves, one-hot in the same
+      order (4 + 2 + 6 + 12).
+
+    Where an entity ends up depends only on what stands around it and who moves where,
+    not on where it is, and the rules treat every predator alike: a network that reads
+    its row learns the predators' rule once (``networks.EntityMLP``) instead of once
+    per predator and cell.
+    """
+    device = positions.device
+    moves = F.one_hot(joint_action.long(), NUM_MOVES).float()  # [..., 4, 4]
+    prey_row = torch.cat((relative_state_features(positions, size), moves.flatten(-2)), dim=-1)  # [..., 24]
+    others = _others_on(device)  # [4, 3]
+    predators = positions[..., PREY + 1 :, :]  # [..., 4, 2]
+    to_prey = signed_offset(predators, positions[..., PREY : PREY + 1, :], size)  # [..., 4, 2]
+    to_others = signed_offset(predators.unsqueeze(-2), predators[..., others, :], size)  # [..., 4, 3, 2]
+    predator_rows = torch.cat(
+        (moves, to_prey.float(), to_others.flatten(-2).float(), moves[..., others, :].flatten(-2)), dim=-1
+    )  # [..., 4, 24]
+    return torch.cat((prey_row.unsqueeze(-2), predator_rows), dim=-2)
+
+
+# the width of one network input row of each kind: one row per state (absolute, relative)
+# or one per entity (egocentric)
+WORLD_INPUTS = {
+    "absolute": STATE_FEATURES + JOINT_ACTION_FEATURES,
+    "relative": RELATIVE_STATE_FEATURES + JOINT_ACTION_FEATURES,
+    "egocentric": EGOCENTRIC_FEATURES,
+}
+
+
+def world_inputs(kind: str, positions: torch.Tensor, joint_action: torch.Tensor, size: int) -> torch.Tensor:
+    """A world model's network input: [..., 5, 2], [..., 4] -> [..., F] (``absolute``:
+    the 10 coordinates, ``relative``: the predators' offsets from the prey, each then
+    the one-hot joint action) or [..., 5, F] (``egocentric``), F = ``WORLD_INPUTS[kind]``."""
+    if kind == "egocentric":
+        return egocentric_world_inputs(positions, joint_action, size)
+    state = state_features(positions) if kind == "absolute" else relative_state_features(positions, size)
+    return torch.cat((state, joint_action_one_hot(joint_action)), dim=-1)
 
 
 def joint_action_one_hot(joint_action: torch.Tensor) -> torch.Tensor:

@@ -1,11 +1,11 @@
 """The networks the learned models are built from: the thesis's two-hidden-layer MLP,
-and one such MLP per teammate slot."""
+one such MLP per teammate slot, and one for the prey beside one shared by the predators."""
 from __future__ import annotations
 
 import torch
 from torch import nn
 
-from adhoc_torchrl.envs.rules import NUM_PREDATORS
+from adhoc_torchrl.envs.rules import NUM_PREDATORS, PREY
 
 
 def mlp(inputs: int, outputs: int, hidden: int) -> nn.Sequential:
@@ -32,3 +32,17 @@ class PerSlotMLP(nn.Module):
 
     def own(self, x: torch.Tensor) -> torch.Tensor:
         return self.nets[0](x)
+
+
+class EntityMLP(nn.Module):
+    """One ``mlp`` for the prey's row and one shared by the four predators' rows:
+    [..., 5, F] -> [..., 5, out] (row 0 the prey, as ``features.egocentric_world_inputs``
+    lays them out). The predators share weights because the rules treat them alike."""
+
+    def __init__(self, inputs: int, outputs: int, hidden: int):
+        super().__init__()
+        self.prey = mlp(inputs, outputs, hidden)
+        self.predator = mlp(inputs, outputs, hidden)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.cat((self.prey(x[..., PREY : PREY + 1, :]), self.predator(x[..., PREY + 1 :, :])), dim=-2)

@@ -22,15 +22,12 @@ from adhoc_torchrl.learning.conflicts import any_clash, resolve_conflicts
 from adhoc_torchrl.learning.features import (
     CAPTURE_FEATURES,
     DISPLACEMENTS,
-    JOINT_ACTION_FEATURES,
     WORLD_INPUTS,
     capture_features,
     check_state,
-    joint_action_one_hot,
-    relative_state_features,
-    state_features,
+    world_inputs,
 )
-from adhoc_torchrl.learning.networks import mlp
+from adhoc_torchrl.learning.networks import EntityMLP, mlp
 from adhoc_torchrl.learning.sampling import sample_categorical, softmax
 
 
@@ -65,10 +62,12 @@ class CaptureHead(TensorDictModuleBase):
 class _PursuitWorldModel(TensorDictModuleBase):
     """What both world models share: inputs, the capture head, ``sample_next``.
 
-    Inputs are the state features (``inputs``: ``"absolute"``, the 10 coordinates of
-    the thesis, or ``"relative"``, the 8 offsets of the predators from the prey) and the
-    16 one-hot joint-action features. Subclasses define ``forward`` (the trained output) and how to turn it into
-    next states: ``most_likely_next`` and ``_sample_proposal``.
+    Inputs (``features.world_inputs``): ``"absolute"``, the 10 coordinates of the thesis,
+    or ``"relative"``, the 8 offsets of the predators from the prey, each with the 16
+    one-hot joint-action features, through one ``mlp``; or ``"egocentric"``, each
+    entity's own view, through an ``EntityMLP`` (one network for the prey, one shared by
+    the predators). Subclasses define ``forward`` (the trained output) and how to turn
+    it into next states: ``most_likely_next`` and ``_sample_proposal``.
     """
 
     kind: str
@@ -81,17 +80,20 @@ class _PursuitWorldModel(TensorDictModuleBase):
         self.size = check_size(size)
         self.hidden = hidden
         self.inputs = inputs
-        self.net = mlp(WORLD_INPUTS[inputs] + JOINT_ACTION_FEATURES, self._outputs, hidden)
+        per_entity = inputs == "egocentric"
+        self.net = (EntityMLP(WORLD_INPUTS[inputs], self._outputs // NUM_ENTITIES, hidden) if per_entity
+                    else mlp(WORLD_INPUTS[inputs], self._outputs, hidden))
         self.capture_head = CaptureHead(size, hidden)
         self.in_keys = ["positions", "joint_action"]
 
-    def state_inputs(self, positions: torch.Tensor) -> torch.Tensor:
-        """[..., 5, 2] -> [..., 10] (absolute) or [..., 8] (relative) float."""
-        return state_features(positions) if self.inputs == "absolute" else relative_state_features(positions, self.size)
+    def network_inputs(self, positions: torch.Tensor, joint_action: torch.Tensor) -> torch.Tensor:
+        """[..., 5, 2], [..., 4] -> the network's input: [..., F], or [..., 5, F] (egocentric)."""
+        return world_inputs(self.inputs, positions, joint_action, self.size)
 
     def _raw(self, positions: torch.Tensor, joint_action: torch.Tensor) -> torch.Tensor:
-        inputs = torch.cat((self.state_inputs(positions), joint_action_one_hot(joint_action)), dim=-1)
-        return self.net(inputs)
+        """-> [..., 5 * outputs per entity], the entities' outputs side by side."""
+        output = self.net(self.network_inputs(positions, joint_action))
+        return output.flatten(-2) if self.inputs == "egocentric" else output
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         output = self.raw_output(tensordict.get("positions"), tensordict.get("joint_action"))
@@ -232,7 +234,7 @@ WORLD_MODELS: dict[str, type[_PursuitWorldModel]] = {"mse": WorldModel, "categor
 
 def make_world_model(kind: str, size: int, hidden: int = 128, inputs: str = "absolute") -> _PursuitWorldModel:
     """The world model named by config (``"mse"``: the thesis's, or ``"categorical"``),
-    reading the state as ``inputs`` (``"absolute"``, the thesis's, or ``"relative"``)."""
+    reading the state as ``inputs`` (``"absolute"``, the thesis's, ``"relative"`` or ``"egocentric"``)."""
     if kind not in WORLD_MODELS:
         raise ValueError(f"world model {kind!r} is unknown: choose one of {', '.join(WORLD_MODELS)}")
     return WORLD_MODELS[kind](size, hidden, inputs)

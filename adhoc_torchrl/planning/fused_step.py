@@ -30,7 +30,6 @@ from adhoc_torchrl.envs.torus import DELTAS
 from adhoc_torchrl.learning.features import (
     CAPTURE_FEATURES,
     DISPLACEMENTS,
-    JOINT_ACTION_FEATURES,
     TEAMMATE_FEATURES,
     WORLD_INPUTS,
     check_state,
@@ -155,6 +154,37 @@ def _world_inputs(positions, joint, size, relative, out):
             if action < 0 or action >= 4:
                 raise ValueError("a joint action is out of range: allowed are 0..3")
             out[b, state + 4 * p + action] = 1.0
+
+
+@_kernel
+def _egocentric_inputs(positions, joint, size, out):
+    """``features.egocentric_world_inputs``: positions [B, 5, 2], joint [B, 4] -> out
+    [B, 5, 24] float32. Row 0 (the prey): its offsets to predators 0..3, then the one-hot
+    joint action; row 1 + p (predator p): its move, its offset to the prey, its offsets
+    to the other three in index order, then their moves."""
+    for b in range(positions.shape[0]):
+        for p in range(4):
+            if joint[b, p] < 0 or joint[b, p] >= 4:
+                raise ValueError("a joint action is out of range: allowed are 0..3")
+        out[b] = 0.0
+        px, py = positions[b, 0, 0], positions[b, 0, 1]
+        for p in range(4):
+            x, y = positions[b, p + 1, 0], positions[b, p + 1, 1]
+            out[b, 0, 2 * p] = _offset(px, x, size)
+            out[b, 0, 2 * p + 1] = _offset(py, y, size)
+            out[b, 0, 8 + 4 * p + joint[b, p]] = 1.0
+            row = p + 1
+            out[b, row, joint[b, p]] = 1.0
+            out[b, row, 4] = _offset(x, px, size)
+            out[b, row, 5] = _offset(y, py, size)
+            k = 0
+            for q in range(4):
+                if q == p:
+                    continue
+                out[b, row, 6 + 2 * k] = _offset(x, positions[b, q + 1, 0], size)
+                out[b, row, 7 + 2 * k] = _offset(y, positions[b, q + 1, 1], size)
+                out[b, row, 12 + 4 * k + joint[b, q]] = 1.0
+                k += 1
 
 
 @_kernel
@@ -311,11 +341,16 @@ class FusedDynamics:
         model = _model(self.model)
         batch, size = positions.shape[0], model.size
         positions = positions.contiguous().numpy()
-        relative = model.inputs == "relative"
-        inputs = torch.empty((batch, WORLD_INPUTS[model.inputs] + JOINT_ACTION_FEATURES))
-        with _interrupts_held():
-            _world_inputs(positions, joint_action.contiguous().numpy(), size, relative, inputs.numpy())
-        output = model.net(inputs)  # [B, 10] or [B, 25]
+        joint = joint_action.contiguous().numpy()
+        if model.inputs == "egocentric":
+            inputs = torch.empty((batch, NUM_ENTITIES, WORLD_INPUTS["egocentric"]))
+            with _interrupts_held():
+                _egocentric_inputs(positions, joint, size, inputs.numpy())
+        else:
+            inputs = torch.empty((batch, WORLD_INPUTS[model.inputs]))
+            with _interrupts_held():
+                _world_inputs(positions, joint, size, model.inputs == "relative", inputs.numpy())
+        output = model.net(inputs).reshape(batch, -1)  # [B, 10] or [B, 25]
         next_positions = torch.empty((batch, NUM_ENTITIES, 2), dtype=torch.long)
         capture = torch.empty((batch, CAPTURE_FEATURES))
         if isinstance(model, CategoricalWorldModel):
