@@ -19,6 +19,8 @@ LEARNERS = {
     ("aware", "mcts_true_team"): {200: [19.0, 20.0, 21.0]},  # nothing to tell the models apart
     ("aware", "plastic_nn"): {200: [19.0, 20.0, 21.0]},
     ("aware", "dqn"): {200: [30.0, 31.0, 32.0]},  # ahead of mcts after 50
+    ("greedy", "mcts_plus"): {50: [24.0, 25.0, 26.0], 200: [19.9, 20.0, 20.1]},  # ahead of mcts, level with plastic
+    ("aware", "mcts_plus"): {50: [29.9, 30.0, 30.1], 200: [24.9, 25.0, 25.1]},  # behind both
 }
 
 
@@ -87,6 +89,20 @@ def test_each_claim_holds_fails_or_is_not_shown_where_its_intervals_say(table, s
     assert claims.claim_d(runs, seed=0, reps=500)[0] == "not held at the first shared k"
 
 
+def test_the_goals_are_met_or_not_where_their_intervals_say(table):
+    data = claims.samples(collect(table))
+    verdict_e, rows_e = claims.goal_e(data, seed=0, reps=500)
+    assert [r.rsplit("|", 2)[-2].strip() for r in rows_e[2:]] == ["not met", "met"]  # aware first, then greedy
+    assert verdict_e == "met in 1, not met in 1 of 2 cells"
+    assert "| +5.00 [" in rows_e[2] and "| +0.00 [" in rows_e[3]
+    verdict_f, rows_f = claims.goal_f(data, seed=0, reps=500)
+    assert [r.rsplit("|", 2)[-2].strip() for r in rows_f[2:]] == ["not met", "met"]
+    assert "| +10.00 [" in rows_f[2] and "| -2.00 [" in rows_f[3]
+    # level is met too: the goal is "within noise", not "ahead"
+    data[("mcts_plus", "aware", 5, 200)] = data[("plastic", "aware", 5, 200)][:3]
+    assert claims.goal_e(data, seed=0, reps=500)[0] == "met in all 2 cells"
+
+
 def test_a_claim_over_its_cells():
     assert claims.overall(["held", "held"]) == "held in all 2 cells"
     assert claims.overall(["not held"] * 3) == "not held in all 3 cells"
@@ -97,7 +113,7 @@ def test_a_claim_over_its_cells():
 def test_the_command_writes_every_claim(table, switch, capsys):
     assert claims.main([str(table), "--switch", str(switch), "--out", str(table / "out")]) == 0
     text = (table / "out" / "claims.md").read_text()
-    assert text.count("\n## ") == 4 and "| (d) the modelled task is reused" in text
+    assert text.count("\n## ") == 6 and "| (d) the modelled task is reused" in text and "| (f) mcts_plus learns" in text
     assert claims.main([str(table), "--out", str(table / "alone")]) == 0  # no switch runs: (d) says so
     assert "No cell has every run this test needs." in (table / "alone" / "claims.md").read_text()
 

@@ -114,7 +114,7 @@ def transition(
     one of the 120 turn orders.
     """
     draw = torch.randint(outcome_count(prey_can_stay), (positions.shape[0],), generator=generator, device=positions.device)
-    return _step_by_draw(positions, predator_actions, draw, size, prey_can_stay)
+    return step_by_draw(positions, predator_actions, draw, size, prey_can_stay)
 
 
 def outcome_count(prey_can_stay: bool = True) -> int:
@@ -130,12 +130,12 @@ def transition_outcomes(
     positions [B, 5, 2], predator_actions [B, 4] -> (next positions [B, M, 5, 2], captured [B, M])."""
     batch, outcomes = positions.shape[0], outcome_count(prey_can_stay)
     draw = torch.arange(outcomes, device=positions.device).repeat(batch)
-    next_positions, captured = _step_by_draw(positions.repeat_interleave(outcomes, 0),
+    next_positions, captured = step_by_draw(positions.repeat_interleave(outcomes, 0),
                                              predator_actions.repeat_interleave(outcomes, 0), draw, size, prey_can_stay)
     return next_positions.view(batch, outcomes, NUM_ENTITIES, 2), captured.view(batch, outcomes)
 
 
-def _step_by_draw(
+def step_by_draw(
     positions: torch.Tensor, predator_actions: torch.Tensor, draw: torch.Tensor, size: int, prey_can_stay: bool
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The step that ``draw`` ([B], in [0, ``outcome_count``)) picks: the prey's move is

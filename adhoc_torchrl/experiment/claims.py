@@ -26,7 +26,15 @@ where it separates the other way, and is "not shown" otherwise.
   lies below 0, or below ``dqn``'s. Tested at the first ``k`` the runs share; every ``k`` is
   shown.
 
-Writes ``claims.md``: a summary row per claim, then each claim's table.
+Beside the claims, the goals set for ``mcts_plus``, the better learned agent
+(docs/learning.md), tested the same way:
+
+- (e) after ``FINAL`` episodes ``mcts_plus`` is within noise of ``plastic``: the interval
+  of ``mcts_plus - plastic`` holds 0 (met), else it is above (not met) or below (met: ahead).
+- (f) after ``EARLY`` episodes ``mcts_plus`` is at or below ``mcts`` after ``FINAL``: the
+  interval of the difference does not lie above 0.
+
+Writes ``claims.md``: a summary row per claim and goal, then each one's table.
 """
 from __future__ import annotations
 
@@ -40,6 +48,7 @@ from adhoc_torchrl.experiment.statistics import CONFIDENCE, REPS, Estimate, cont
 FINAL, EARLY = 200, 50  # the table's last checkpoint, and the one (c) holds dqn's last against
 MARGIN = 0.10  # (a): "comparable" is within this share of plastic's mean steps
 HELD, FAILED, NOT_SHOWN = "held", "not held", "not shown"
+MET, NOT_MET = "met", "not met"
 
 
 class ClaimsError(ValueError):
@@ -65,14 +74,16 @@ def samples(rows: list[dict]) -> dict[tuple, list[float]]:
 
 
 def overall(verdicts: list[str]) -> str:
-    """A claim over its cells: held or not held where every cell says so, else the count."""
+    """A claim (or goal) over its cells: its verdict where every cell gives the same
+    decided one, else the count of each."""
     if not verdicts:
         return f"{NOT_SHOWN} (no cell has the runs)"
-    if all(v == verdicts[0] for v in verdicts) and verdicts[0] in (HELD, FAILED):
+    if all(v == verdicts[0] for v in verdicts) and verdicts[0] != NOT_SHOWN:
         return f"{verdicts[0]} in all {len(verdicts)} cells"
-    counts = ", ".join(f"{verdict} in {verdicts.count(verdict)}" for verdict in (HELD, FAILED, NOT_SHOWN)
+    counts = ", ".join(f"{verdict} in {verdicts.count(verdict)}" for verdict in (HELD, FAILED, MET, NOT_MET, NOT_SHOWN)
                        if verdict in verdicts)
-    return f"{NOT_SHOWN} as a whole: {counts} of {len(verdicts)} cells"
+    undecided = "" if set(verdicts) <= {MET, NOT_MET} else f"{NOT_SHOWN} as a whole: "  # a goal counts its cells
+    return f"{undecided}{counts} of {len(verdicts)} cells"
 
 
 def _cells(data: dict[tuple, list[float]], agents: list[tuple[str, int]]) -> list[tuple[str, int]]:
@@ -159,6 +170,31 @@ def claim_d(runs: list[dict], seed: int, reps: int) -> tuple[str, list[str]]:
     return (f"{first} at the first shared k" if first else f"{NOT_SHOWN} (no mcts and dqn switch runs)"), lines
 
 
+def goal_e(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
+    lines = ["| team | world | mcts_plus | plastic | mcts_plus - plastic | verdict |", "| --- | ---: | ---: | ---: | ---: | --- |"]
+    verdicts = []
+    for team, world in _cells(data, [("mcts_plus", FINAL), ("plastic", FINAL)]):
+        plus, plastic = data[("mcts_plus", team, world, FINAL)], data[("plastic", team, world, FINAL)]
+        d = contrast([plus, plastic], [1.0, -1.0], seed, reps)
+        verdicts.append(NOT_MET if d.low > 0 else MET)
+        lines.append(f"| {team} | {world} | {sum(plus) / len(plus):.2f} (n = {len(plus)}) | {sum(plastic) / len(plastic):.2f} | "
+                     f"{_e(d)} | {verdicts[-1]} |")
+    return overall(verdicts), lines
+
+
+def goal_f(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
+    lines = [f"| team | world | mcts_plus after {EARLY} | mcts after {FINAL} | difference | verdict |",
+             "| --- | ---: | ---: | ---: | ---: | --- |"]
+    verdicts = []
+    for team, world in _cells(data, [("mcts_plus", EARLY), ("mcts", FINAL)]):
+        plus, mcts = data[("mcts_plus", team, world, EARLY)], data[("mcts", team, world, FINAL)]
+        d = contrast([plus, mcts], [1.0, -1.0], seed, reps)
+        verdicts.append(NOT_MET if d.low > 0 else MET)
+        lines.append(f"| {team} | {world} | {sum(plus) / len(plus):.2f} (n = {len(plus)}) | {sum(mcts) / len(mcts):.2f} | "
+                     f"{_e(d)} | {verdicts[-1]} |")
+    return overall(verdicts), lines
+
+
 TESTS = {
     "(a) the learned agent is comparable to PLASTIC-Model": (
         f"after {FINAL} episodes, mcts - plastic within ±{MARGIN:.0%} of plastic's mean steps", claim_a),
@@ -166,6 +202,13 @@ TESTS = {
         f"after {FINAL} episodes, the teammate model costs more steps than the world model on both paths of the 2x2",
         claim_b),
     "(c) DQN takes far longer to learn": (f"dqn after {FINAL} episodes takes more steps than mcts after {EARLY}", claim_c),
+}
+GOALS = {
+    "(e) mcts_plus within noise of PLASTIC-Model": (
+        f"after {FINAL} episodes, the interval of mcts_plus - plastic holds 0 or lies below it", goal_e),
+    "(f) mcts_plus learns faster than mcts": (
+        f"mcts_plus after {EARLY} episodes at or below mcts after {FINAL}: the interval of the difference not above 0",
+        goal_f),
 }
 SWITCH_TEST = ("(d) the modelled task is reused when the team changes, which DQN cannot do",
                "k episodes after the switch, mcts's gain over a fresh mcts above 0 and above dqn's")
@@ -176,8 +219,9 @@ def write(table: Path, switch_dirs: list[Path], seed: int = 0, reps: int = REPS)
     answers = [(claim, test, *check(data, seed, reps)) for claim, (test, check) in TESTS.items()]
     paths = sorted(p for d in switch_dirs for p in d.rglob("results.json"))
     answers.append((*SWITCH_TEST, *claim_d([switch_report.load_run(p) for p in paths], seed, reps)))
+    answers += [(goal, test, *check(data, seed, reps)) for goal, (test, check) in GOALS.items()]
     level = f"{CONFIDENCE:.0%}"
-    out = ["| claim | test | verdict |", "| --- | --- | --- |"]
+    out = ["| claim or goal | test | verdict |", "| --- | --- | --- |"]
     out += [f"| {claim} | {test} | {verdict} |" for claim, test, verdict, _ in answers]
     for claim, test, verdict, lines in answers:
         rows = lines if len(lines) > 2 else ["No cell has every run this test needs."]
