@@ -257,11 +257,13 @@ def test_an_interrupted_table_continues_and_is_published(extra, runs, tmp_path):
 
 @pytest.mark.skipif(not Path("/proc/self/autogroup").exists(), reason="no autogroup scheduling here")
 def test_the_sweep_s_scheduling_group_keeps_the_command_s_nice(tmp_path):
-    # a process at nice 7 starts a child in a session of its own, as the table starts its sweep
-    code = ("import os, subprocess, sys; os.nice(7); "
+    # a process 7 nicer than the tests starts a child in a session of its own, as the table
+    # starts its sweep; a new session's group is at nice 0 unless keep_priority moves it
+    code = ("import os, subprocess, sys; print(os.nice(7)); "
             "from adhoc_torchrl.experiment.reproduce import keep_priority; "
             "child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(30)'], start_new_session=True); "
             "keep_priority(child.pid); print(open(f'/proc/{child.pid}/autogroup').read()); child.kill()")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    assert done.stdout.split()[-2:] == ["nice", "7"]
+    nice, *group = done.stdout.split()
+    assert int(nice) > 0 and group[-2:] == ["nice", nice]
