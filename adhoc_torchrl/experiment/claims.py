@@ -170,29 +170,30 @@ def claim_d(runs: list[dict], seed: int, reps: int) -> tuple[str, list[str]]:
     return (f"{first} at the first shared k" if first else f"{NOT_SHOWN} (no mcts and dqn switch runs)"), lines
 
 
-def goal_e(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
-    lines = ["| team | world | mcts_plus | plastic | mcts_plus - plastic | verdict |", "| --- | ---: | ---: | ---: | ---: | --- |"]
+def _not_above(data: dict[tuple, list[float]], ours: tuple[str, int], theirs: tuple[str, int], seed: int,
+               reps: int) -> tuple[str, list[str]]:
+    """A goal met in each cell where the interval of ``ours - theirs`` (each an (agent,
+    checkpoint)) does not lie above 0: ours takes no more steps than theirs, as far as the
+    runs can tell."""
+    (a, a_after), (b, b_after) = ours, theirs
+    lines = [f"| team | world | {a} after {a_after} | {b} after {b_after} | difference | verdict |",
+             "| --- | ---: | ---: | ---: | ---: | --- |"]
     verdicts = []
-    for team, world in _cells(data, [("mcts_plus", FINAL), ("plastic", FINAL)]):
-        plus, plastic = data[("mcts_plus", team, world, FINAL)], data[("plastic", team, world, FINAL)]
-        d = contrast([plus, plastic], [1.0, -1.0], seed, reps)
+    for team, world in _cells(data, [ours, theirs]):
+        x, y = data[(a, team, world, a_after)], data[(b, team, world, b_after)]
+        d = contrast([x, y], [1.0, -1.0], seed, reps)
         verdicts.append(NOT_MET if d.low > 0 else MET)
-        lines.append(f"| {team} | {world} | {sum(plus) / len(plus):.2f} (n = {len(plus)}) | {sum(plastic) / len(plastic):.2f} | "
+        lines.append(f"| {team} | {world} | {sum(x) / len(x):.2f} (n = {len(x)}) | {sum(y) / len(y):.2f} | "
                      f"{_e(d)} | {verdicts[-1]} |")
     return overall(verdicts), lines
+
+
+def goal_e(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
+    return _not_above(data, ("mcts_plus", FINAL), ("plastic", FINAL), seed, reps)
 
 
 def goal_f(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
-    lines = [f"| team | world | mcts_plus after {EARLY} | mcts after {FINAL} | difference | verdict |",
-             "| --- | ---: | ---: | ---: | ---: | --- |"]
-    verdicts = []
-    for team, world in _cells(data, [("mcts_plus", EARLY), ("mcts", FINAL)]):
-        plus, mcts = data[("mcts_plus", team, world, EARLY)], data[("mcts", team, world, FINAL)]
-        d = contrast([plus, mcts], [1.0, -1.0], seed, reps)
-        verdicts.append(NOT_MET if d.low > 0 else MET)
-        lines.append(f"| {team} | {world} | {sum(plus) / len(plus):.2f} (n = {len(plus)}) | {sum(mcts) / len(mcts):.2f} | "
-                     f"{_e(d)} | {verdicts[-1]} |")
-    return overall(verdicts), lines
+    return _not_above(data, ("mcts_plus", EARLY), ("mcts", FINAL), seed, reps)
 
 
 TESTS = {
