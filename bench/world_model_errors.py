@@ -12,8 +12,11 @@ model, such as ``mcts`` or ``mcts_plus``):
   the cell their move aims at is free or taken now. (The world TV of the truth measures
   mixes these with the prey's randomness, which no deterministic model can match.)
 - **play** (``--play``): the agent's own evaluation (same start states), then again with
-  its teammate model replaced by the true team (``true team``) and with its world model
-  replaced by the rules (``true world``); mean steps with a 90% t-interval.
+  its teammate model replaced by the true team (``true team``), with its world model
+  replaced by the rules (``true world``), and, for an ``mse`` world model, with the prey's
+  predicted move set to standing still (``prey still``: what the prey's errors cost); mean
+  steps with a 90% t-interval, and each swap's difference to its own play per episode with
+  a 90% paired t-interval.
 - **a perfect deterministic model** (``--prey-still TEAM:N ...``): ``plastic`` (the rules and
   the true team) with the prey's move in its plans fixed to standing still, against
   ``plastic`` itself, on the evaluation's start states: what the best a deterministic world
@@ -24,6 +27,7 @@ model, such as ``mcts`` or ``mcts_plus``):
 from __future__ import annotations
 
 import argparse
+import copy
 import tempfile
 from pathlib import Path
 
@@ -31,10 +35,12 @@ import torch
 from omegaconf import OmegaConf
 
 from adhoc_torchrl.envs import rules
+from adhoc_torchrl.envs.rules import PREY
 from adhoc_torchrl.envs.torus import NUM_MOVES, torus_tables
 from adhoc_torchrl.experiment.config import compose_config
 from adhoc_torchrl.experiment.evaluation import summarize
 from adhoc_torchrl.experiment.protocol import Experiment
+from adhoc_torchrl.learning.world_models import WorldModel
 from adhoc_torchrl.machine import machine_line
 from adhoc_torchrl.planning.simulators import PursuitSimulator, true_dynamics, true_teammates
 from adhoc_torchrl.testing.play import team_states
@@ -98,18 +104,45 @@ def prey_still(team: str, size: int, episodes: int) -> None:
         print(f"{team} {size}x{size}, {label:<10}: {score.mean:.2f} [{score.low:.2f}, {score.high:.2f}]")
 
 
+def prey_still_world(world: WorldModel):
+    """``world.sample_next`` with the prey's predicted displacement set to zero."""
+    still = copy.deepcopy(world)
+    predicted = still.raw_output
+
+    def raw_output(positions: torch.Tensor, joint_action: torch.Tensor) -> torch.Tensor:
+        return predicted(positions, joint_action).index_fill(-2, torch.tensor([PREY]), 0.0)  # [..., 5, 2]
+
+    still.raw_output = raw_output
+    return still.sample_next
+
+
 def play(run: Path, episodes: int) -> None:
-    for label in ("own", "true team", "true world"):
+    own = None
+    for label in ("own", "true team", "true world", "prey still"):
         experiment, state, scratch = loaded(run, episodes)
         with scratch:
             policy, size, team = experiment.agent.policy, experiment.env.size, experiment.env.current_team
+            world = experiment.agent.planned_models().world
+            if label == "prey still" and not isinstance(world, WorldModel):
+                continue
             learned = policy.simulator
             teammates = true_teammates(team, size) if label == "true team" else learned.teammates
-            dynamics = true_dynamics(size, experiment.env.prey_can_stay) if label == "true world" else learned.dynamics
+            if label == "true world":
+                dynamics = true_dynamics(size, experiment.env.prey_can_stay)
+            elif label == "prey still":
+                dynamics = prey_still_world(world)
+            else:
+                dynamics = learned.dynamics
             policy.simulator = PursuitSimulator(teammates, dynamics)
-            record = experiment.evaluate(int(state["episode"]))
-        score = summarize(torch.tensor(record["steps"]), max_steps=experiment.cfg.world.max_steps)
-        print(f"  play, {label:<10}: {score.mean:.2f} [{score.low:.2f}, {score.high:.2f}]")
+            steps = torch.tensor(experiment.evaluate(int(state["episode"]))["steps"])
+        score = summarize(steps, max_steps=experiment.cfg.world.max_steps)
+        line = f"  play, {label:<10}: {score.mean:.2f} [{score.low:.2f}, {score.high:.2f}]"
+        if own is None:
+            own = steps
+        else:
+            paired = summarize(steps - own, max_steps=10**9)
+            line += f"; minus own {paired.mean:+.2f} [{paired.low:+.2f}, {paired.high:+.2f}] (paired)"
+        print(line, flush=True)
 
 
 def main() -> None:

@@ -207,7 +207,7 @@ def test_egocentric_rows_are_each_entitys_own_view():
     for b in range(50):
         s, a = states[b].tolist(), joint[b].tolist()
         prey = [offset(s[0][axis], s[1 + p][axis]) for p in range(4) for axis in (0, 1)]
-        expected = [prey + sum((one_hot(m) for m in a), [])]
+        expected = [prey + [0.0] * 16]  # the prey's row reads no moves
         for p in range(4):
             others = [q for q in range(4) if q != p]
             expected.append(one_hot(a[p]) + [offset(s[1 + p][axis], s[0][axis]) for axis in (0, 1)]

@@ -97,8 +97,10 @@ def relative_state_features(positions: torch.Tensor, size: int) -> torch.Tensor:
 def egocentric_world_inputs(positions: torch.Tensor, joint_action: torch.Tensor, size: int) -> torch.Tensor:
     """Each entity's own view of a step: [..., 5, 2], [..., 4] -> [..., 5, 24], row e for entity e.
 
-    - Row 0, the prey: its signed toroidal offsets to predators 0..3, then the one-hot
-      joint action (8 + 16).
+    - Row 0, the prey: its signed toroidal offsets to predators 0..3, then 16 zeros (8 + 16:
+      the rows share one width). The prey's move is its own draw; the predators' moves
+      change it only where they collide, which the settling of clashes takes care of, and a
+      network of its own that also read them fitted the prey's noise.
     - Row 1 + p, predator p: its own move (one-hot), its offset to the prey, its offsets
       to the other three predators in index order, then their moves, one-hot in the same
       order (4 + 2 + 6 + 12).
@@ -110,7 +112,9 @@ def egocentric_world_inputs(positions: torch.Tensor, joint_action: torch.Tensor,
     """
     device = positions.device
     moves = F.one_hot(joint_action.long(), NUM_MOVES).float()  # [..., 4, 4]
-    prey_row = torch.cat((relative_state_features(positions, size), moves.flatten(-2)), dim=-1)  # [..., 24]
+    offsets = relative_state_features(positions, size)  # [..., 8]
+    padding = offsets.new_zeros(offsets.shape[:-1] + (EGOCENTRIC_FEATURES - offsets.shape[-1],))  # [..., 16]
+    prey_row = torch.cat((offsets, padding), dim=-1)  # [..., 24]
     others = _others_on(device)  # [4, 3]
     predators = positions[..., PREY + 1 :, :]  # [..., 4, 2]
     to_prey = signed_offset(predators, positions[..., PREY : PREY + 1, :], size)  # [..., 4, 2]

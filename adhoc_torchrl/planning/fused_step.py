@@ -159,8 +159,8 @@ def _world_inputs(positions, joint, size, relative, out):
 @_kernel
 def _egocentric_inputs(positions, joint, size, out):
     """``features.egocentric_world_inputs``: positions [B, 5, 2], joint [B, 4] -> out
-    [B, 5, 24] float32. Row 0 (the prey): its offsets to predators 0..3, then the one-hot
-    joint action; row 1 + p (predator p): its move, its offset to the prey, its offsets
+    [B, 5, 24] float32. Row 0 (the prey): its offsets to predators 0..3, then zeros;
+    row 1 + p (predator p): its move, its offset to the prey, its offsets
     to the other three in index order, then their moves."""
     for b in range(positions.shape[0]):
         for p in range(4):
@@ -172,7 +172,6 @@ def _egocentric_inputs(positions, joint, size, out):
             x, y = positions[b, p + 1, 0], positions[b, p + 1, 1]
             out[b, 0, 2 * p] = _offset(px, x, size)
             out[b, 0, 2 * p + 1] = _offset(py, y, size)
-            out[b, 0, 8 + 4 * p + joint[b, p]] = 1.0
             row = p + 1
             out[b, row, joint[b, p]] = 1.0
             out[b, row, 4] = _offset(x, px, size)
