@@ -1,22 +1,11 @@
 hydra:
   run:
-    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${agent.name}_${team.name}_${world.size}
+    dir: /tmp/exp/prey_aware_5_seed0
   sweep:
-    dir: outputs/thesis-table-seeds-plus
-    subdir: ${agent.name}_${team.name}_${world.size}_seed${seed}
+    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}_${agent.name}_${team.name}_${world.size}
   launcher:
-    _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
-    n_jobs: 2
-    backend: null
-    prefer: processes
-    require: null
-    verbose: 0
-    timeout: null
-    pre_dispatch: 2*n_jobs
-    batch_size: auto
-    temp_folder: null
-    max_nbytes: null
-    mmap_mode: r
+    _target_: hydra._internal.core_plugins.basic_launcher.BasicLauncher
   sweeper:
     _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper
     max_batch_size: null
@@ -123,30 +112,27 @@ hydra:
       - file
     disable_existing_loggers: false
   env: {}
-  mode: MULTIRUN
+  mode: RUN
   searchpath: []
   callbacks: {}
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.sweep.dir=outputs/thesis-table-seeds-plus
-    - hydra.sweep.subdir=${agent.name}_${team.name}_${world.size}_seed${seed}
-    - hydra/launcher=parallel
-    - hydra.launcher.n_jobs=2
-    - hydra.mode=MULTIRUN
+    - hydra.run.dir=/tmp/exp/prey_aware_5_seed0
+    - hydra.mode=RUN
     task:
     - agent='mcts_plus'
-    - world='5'
     - team='aware'
-    - seed=0
+    - world='5'
     - planner.precision=fp32
+    - seed=0
     - threads=1
   job:
     name: train
     chdir: false
     override_dirname: agent='mcts_plus',planner.precision=fp32,seed=0,team='aware',threads=1,world='5'
-    id: train_5
-    num: 5
+    id: ???
+    num: ???
     config_name: config
     env_set: {}
     env_copy: []
@@ -158,7 +144,7 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/main
+    cwd: /tmp/wt-prey
     config_sources:
     - path: hydra.conf
       schema: pkg
@@ -169,7 +155,7 @@ hydra:
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/main/outputs/thesis-table-seeds-plus/mcts_plus_aware_5_seed0
+    output_dir: /tmp/exp/prey_aware_5_seed0
     choices:
       world: '5'
       team: aware
@@ -182,6 +168,6 @@ hydra:
       hydra/hydra_help: default
       hydra/help: default
       hydra/sweeper: basic
-      hydra/launcher: parallel
+      hydra/launcher: basic
       hydra/output: default
   verbose: false

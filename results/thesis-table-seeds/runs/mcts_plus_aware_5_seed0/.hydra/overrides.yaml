@@ -1,6 +1,6 @@
 - agent='mcts_plus'
-- world='5'
 - team='aware'
-- seed=0
+- world='5'
 - planner.precision=fp32
+- seed=0
 - threads=1

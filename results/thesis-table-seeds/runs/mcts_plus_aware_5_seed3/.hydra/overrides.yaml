@@ -1,6 +1,6 @@
 - agent='mcts_plus'
-- world='5'
 - team='aware'
-- seed=3
+- world='5'
 - planner.precision=fp32
+- seed=3
 - threads=1

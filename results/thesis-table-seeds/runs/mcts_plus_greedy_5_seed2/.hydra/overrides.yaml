@@ -1,6 +1,6 @@
 - agent='mcts_plus'
-- world='5'
 - team='greedy'
-- seed=2
+- world='5'
 - planner.precision=fp32
+- seed=2
 - threads=1

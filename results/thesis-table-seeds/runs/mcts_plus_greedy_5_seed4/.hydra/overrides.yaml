@@ -1,6 +1,6 @@
 - agent='mcts_plus'
-- world='5'
 - team='greedy'
-- seed=4
+- world='5'
 - planner.precision=fp32
+- seed=4
 - threads=1
