@@ -135,15 +135,21 @@ SLOW = ["agent=mcts", "world=5", "planner.playouts=64", "planner.precision=fp32"
 
 @pytest.mark.parametrize("signum, kind", [(signal.SIGTERM, Terminated), (signal.SIGINT, KeyboardInterrupt)])
 def test_a_signal_dropped_where_it_landed_stops_the_run_at_the_next_safe_point(signum, kind):
-    with sigterm_as_interrupt():
-        try:  # as a ctypes callback (numba compiling) prints and drops the exception
-            os.kill(os.getpid(), signum)
-            time.sleep(1)
-        except KeyboardInterrupt:
-            pass
-        with pytest.raises(kind):
-            raise_pending()
-    raise_pending()  # outside: nothing pending
+    # Python's own Ctrl-C handler, whatever this process inherited (a background job's
+    # SIGINT is ignored, and stays so: the next test)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with sigterm_as_interrupt():
+            try:  # as a ctypes callback (numba compiling) prints and drops the exception
+                os.kill(os.getpid(), signum)
+                time.sleep(1)
+            except KeyboardInterrupt:
+                pass
+            with pytest.raises(kind):
+                raise_pending()
+        raise_pending()  # outside: nothing pending
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def test_an_ignored_sigint_stays_ignored():
