@@ -15,7 +15,7 @@ class LearnerConfig(Settings):
     """The ``learner`` section: the world and teammate models of the learning agents."""
 
     world_model: str = choice("mse", WORLD_MODEL_KINDS, doc="mse: the thesis's regression of the state change; categorical: a distribution per entity")
-    world_inputs: str = choice("absolute", WORLD_INPUT_KINDS, doc="absolute: the 10 coordinates (the thesis); relative: each predator's offset from the prey (the torus's dynamics do not depend on where the prey stands); egocentric: each entity's own view (its move, its offsets to the others, their moves), one network for the prey and one shared by the predators")
+    world_inputs: str = choice("absolute", WORLD_INPUT_KINDS, doc="absolute: the 10 coordinates (the thesis); relative: each predator's offset from the prey (the torus's dynamics do not depend on where the prey stands); egocentric: each entity's own view (a predator's: its move, its offsets to the others, their moves; the prey's: its offsets to the predators), one network for the prey and one shared by the predators")
     teammate_model: str = choice("shared", TEAMMATE_MODEL_KINDS, doc="shared: one network for every teammate (the thesis); per_slot: one per teammate")
     hidden: int = integer(128, minimum=1, doc="units of each hidden layer")
     lr: float = number(1e-3, low=0, low_open=True, doc="Adam learning rate")
