@@ -1,5 +1,6 @@
 """Run handling as a user meets it: one-line refusals that write nothing, resumes that
 keep the record, interrupts with the shell's exit codes, one TensorBoard point per step."""
+import ctypes
 import os
 import signal
 import subprocess
@@ -150,6 +151,33 @@ def test_a_signal_dropped_where_it_landed_stops_the_run_at_the_next_safe_point(s
         raise_pending()  # outside: nothing pending
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def test_an_interrupt_dropped_in_a_ctypes_callback_is_not_reported_but_other_errors_are(monkeypatch):
+    """What Python reports as "exception ignored" from a callback (numba's compiler) reaches
+    the hook before, except the pending interrupt, which the next safe point raises."""
+    reported = []
+    monkeypatch.setattr(sys, "unraisablehook", reported.append)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    @ctypes.CFUNCTYPE(None)
+    def interrupted() -> None:
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(1)
+
+    @ctypes.CFUNCTYPE(None)
+    def failing() -> None:
+        raise ValueError("not an interrupt")
+
+    try:
+        with sigterm_as_interrupt():
+            interrupted()
+            failing()
+            with pytest.raises(KeyboardInterrupt):
+                raise_pending()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert [type(report.exc_value) for report in reported] == [ValueError]
 
 
 def test_an_ignored_sigint_stays_ignored():

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import sys
 import threading
 from contextlib import contextmanager
 from pathlib import Path
@@ -42,21 +43,29 @@ def sigterm_as_interrupt() -> Iterator[None]:
 
     Both signals' interrupts are also kept for ``raise_pending``: one that lands inside a
     ctypes callback (numba's compiler calls back into Python while it builds the fused
-    step's kernels) is printed and dropped there, and the run would go on."""
+    step's kernels) is dropped there, and the run would go on. Python would also print it
+    as an "exception ignored" traceback; since it is raised again at the next safe point,
+    it is not printed."""
 
     def interrupt(signum, frame):
         _PENDING.append(Terminated() if signum == signal.SIGTERM else KeyboardInterrupt())
         raise _PENDING[-1]
 
+    def unraisable(report: Any) -> None:
+        if not any(report.exc_value is pending for pending in _PENDING):
+            previous_hook(report)
+
     main = threading.current_thread() is threading.main_thread()
     # a SIGINT ignored (a background job of a script) stays ignored
     caught = [signal.SIGTERM] + ([signal.SIGINT] if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN else [])
     previous = {s: signal.signal(s, interrupt) for s in caught} if main else {}
+    previous_hook, sys.unraisablehook = sys.unraisablehook, unraisable
     try:
         yield
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
+        sys.unraisablehook = previous_hook
         _PENDING.clear()
 
 
