@@ -134,31 +134,33 @@ def interrupted_run(args, run_dir: Path, signum, cwd: Path) -> subprocess.Comple
 SLOW = ["agent=mcts", "world=5", "planner.playouts=64", "planner.precision=fp32", "eval.episodes=20", "logger.tensorboard=false"]
 
 
-@pytest.mark.parametrize("signum, kind", [(signal.SIGTERM, Terminated), (signal.SIGINT, KeyboardInterrupt)])
-def test_a_signal_dropped_where_it_landed_stops_the_run_at_the_next_safe_point(signum, kind):
-    # Python's own Ctrl-C handler, whatever this process inherited (a background job's
-    # SIGINT is ignored, and stays so: the next test)
+@pytest.fixture
+def ctrl_c_raises():
+    """Python's own Ctrl-C handler, whatever this process inherited (a background job's
+    SIGINT is ignored, and ``sigterm_as_interrupt`` leaves it so: see below)."""
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        with sigterm_as_interrupt():
-            try:  # as a ctypes callback (numba compiling) prints and drops the exception
-                os.kill(os.getpid(), signum)
-                time.sleep(1)
-            except KeyboardInterrupt:
-                pass
-            with pytest.raises(kind):
-                raise_pending()
-        raise_pending()  # outside: nothing pending
-    finally:
-        signal.signal(signal.SIGINT, previous)
+    yield
+    signal.signal(signal.SIGINT, previous)
 
 
-def test_an_interrupt_dropped_in_a_ctypes_callback_is_not_reported_but_other_errors_are(monkeypatch):
+@pytest.mark.parametrize("signum, kind", [(signal.SIGTERM, Terminated), (signal.SIGINT, KeyboardInterrupt)])
+def test_a_signal_dropped_where_it_landed_stops_the_run_at_the_next_safe_point(signum, kind, ctrl_c_raises):
+    with sigterm_as_interrupt():
+        try:  # as a ctypes callback (numba compiling) drops the exception
+            os.kill(os.getpid(), signum)
+            time.sleep(1)
+        except KeyboardInterrupt:
+            pass
+        with pytest.raises(kind):
+            raise_pending()
+    raise_pending()  # outside: nothing pending
+
+
+def test_an_interrupt_dropped_in_a_ctypes_callback_is_not_reported_but_other_errors_are(monkeypatch, ctrl_c_raises):
     """What Python reports as "exception ignored" from a callback (numba's compiler) reaches
     the hook before, except the pending interrupt, which the next safe point raises."""
     reported = []
     monkeypatch.setattr(sys, "unraisablehook", reported.append)
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
 
     @ctypes.CFUNCTYPE(None)
     def interrupted() -> None:
@@ -169,14 +171,11 @@ def test_an_interrupt_dropped_in_a_ctypes_callback_is_not_reported_but_other_err
     def failing() -> None:
         raise ValueError("not an interrupt")
 
-    try:
-        with sigterm_as_interrupt():
-            interrupted()
-            failing()
-            with pytest.raises(KeyboardInterrupt):
-                raise_pending()
-    finally:
-        signal.signal(signal.SIGINT, previous)
+    with sigterm_as_interrupt():
+        interrupted()
+        failing()
+        with pytest.raises(KeyboardInterrupt):
+            raise_pending()
     assert [type(report.exc_value) for report in reported] == [ValueError]
 
 

@@ -2,8 +2,9 @@
 # The thesis's agent (UCT over learned world and teammate models) with one change: its world
 # model reads each entity's own view of the step (egocentric: a predator's move, its offsets to
 # the others and their moves; the prey's offsets to the predators), one network for the prey
-# and one shared by the four predators, instead of the 10 coordinates. docs/learning.md ("A better learned agent") has what it was chosen by.
-# Any of its settings can still be overridden on the command line.
+# and one shared by the four predators, instead of the 10 coordinates. docs/learning.md ("A
+# better learned agent") has what it was chosen by. Any of its settings can still be
+# overridden on the command line.
 defaults:
   - /agent/mcts_plus_settings@agent
   - _self_
