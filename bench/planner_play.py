@@ -24,7 +24,7 @@ follows its sequential playouts more than its simulated steps: the thesis
 planner runs its 1000 playouts in up to 125 trees per state, searched side by
 side, the lean one its 100 in one tree.)
 
-    PYTHONPATH=. python bench/planner_play.py [--teams greedy aware] [--sizes 10 20] [--runs DIR] [--against ...]
+    PYTHONPATH=. python bench/planner_play.py [--teams greedy aware] [--sizes 10 20] [--runs DIR [--agents mcts]] [--against ...]
 """
 from __future__ import annotations
 
@@ -41,10 +41,11 @@ from adhoc_torchrl.experiment.config import compose_config
 from adhoc_torchrl.experiment.evaluation import summarize
 from adhoc_torchrl.experiment.checkpoint import CHECKPOINT
 from adhoc_torchrl.experiment.protocol import Experiment
-from adhoc_torchrl.machine import machine_line
+from adhoc_torchrl.machine import machine_line, torch_threads
 from adhoc_torchrl.planning.simulators import Counted
 
 BASELINE = "planner=thesis"
+PLANNING_AGENTS = ("mcts", "mcts_plus", "mcts_true_team", "plastic_nn", "mcts_library")  # those with a learned model to search
 
 
 def decision_seconds(policy, starts: torch.Tensor, batch: int, repeats: int) -> float:
@@ -63,6 +64,7 @@ def play(overrides: list[str], state: dict | None, timed_batches: list[int], rep
     seconds of one decision over each of ``timed_batches`` start states (timed after the
     evaluation, so that its random streams are the untimed run's)."""
     cfg = compose_config(*overrides, "logger.tensorboard=false")
+    torch.set_num_threads(torch_threads(cfg.threads))  # as a run: threads that wait on each other stall a shared CPU
     with tempfile.TemporaryDirectory() as run_dir:
         experiment = Experiment(cfg, Path(run_dir), progress=False)
         after = 0
@@ -78,8 +80,10 @@ def play(overrides: list[str], state: dict | None, timed_batches: list[int], rep
     return {**record, "per_decision": simulated / max(sum(record["steps"]), 1), "decision": decision}
 
 
-def trained_agents(runs: Path, after: int, teams: list[str], sizes: list[int]) -> list[tuple[str, list[str], dict]]:
-    """(label, overrides, checkpoint state) of each run under ``runs`` trained for ``after`` episodes."""
+def trained_agents(
+    runs: Path, after: int, agents: list[str], teams: list[str], sizes: list[int]
+) -> list[tuple[str, list[str], dict]]:
+    """(label, overrides, checkpoint state) of each run of ``agents`` under ``runs`` trained for ``after`` episodes."""
     found = []
     for checkpoint in sorted(runs.rglob(CHECKPOINT)):
         overrides_file = checkpoint.parent / ".hydra" / "overrides.yaml"
@@ -87,9 +91,11 @@ def trained_agents(runs: Path, after: int, teams: list[str], sizes: list[int]) -
             continue
         state = torch.load(checkpoint, map_location="cpu", weights_only=False)
         config = state["config"]
-        if state["episode"] != after or config["team"]["name"] not in teams or config["world"]["size"] not in sizes:
+        if (state["episode"] != after or config["agent"]["name"] not in agents or config["team"]["name"] not in teams
+                or config["world"]["size"] not in sizes):
             continue
-        kept = [o for o in OmegaConf.load(overrides_file) if not o.startswith(("planner", "hydra", "eval.episodes"))]
+        kept = [o for o in OmegaConf.load(overrides_file)  # the run's precision stays: both planners compute in it
+                if o.startswith("planner.precision") or not o.startswith(("planner", "hydra", "eval.episodes"))]
         found.append((f"{config['agent']['name']} seed {config['seed']}", kept, state))
     return found
 
@@ -108,6 +114,8 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--runs", type=Path, help="score the learning agents of these runs' checkpoints, not plastic")
     parser.add_argument("--after", type=int, default=200, help="the training episodes a run's checkpoint must hold")
+    parser.add_argument("--agents", nargs="+", default=["mcts"], choices=PLANNING_AGENTS,
+                        help="with --runs: the planning agents whose runs are scored")
     parser.add_argument("--against", nargs="+", default=["planner=lean"],
                         help="planner settings to set against the thesis planner, each one string of overrides")
     parser.add_argument("--time-batches", type=int, nargs="*", default=[1, 100],
@@ -119,7 +127,7 @@ def main() -> None:
         agents = [("plastic", ["agent=plastic", f"team={team}", f"world.size={size}"], None)
                   for team in args.teams for size in args.sizes]
     else:
-        agents = trained_agents(args.runs, args.after, args.teams, args.sizes)
+        agents = trained_agents(args.runs, args.after, args.agents, args.teams, args.sizes)
     for label, overrides, state in agents:
         records = {}
         for planner in [BASELINE, *args.against]:

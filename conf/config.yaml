@@ -27,7 +27,8 @@ hydra:
 
       Agents:  mcts (UCT over learned world and teammate models, the thesis's agent), plastic (UCT
                over the true rules and team), plastic_nn (true rules, learned teammate model),
-               mcts_plus (mcts whose world model reads each entity's own view),
+               mcts_plus (mcts whose world model reads each entity's own view and whose
+               teammate model reads the cells around the prey),
                mcts_true_team (learned world model, the true team), mcts_library (mcts with a
                library of learned teammate models, one per team met), dqn (TorchRL's DQN),
                handcoded (the team's own rule: the all-hand-coded team), random

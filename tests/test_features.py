@@ -91,6 +91,55 @@ def test_rows_match_a_one_state_reference(seed, size):
         assert features[b].long().tolist() == [reference_view(cells, v, size) for v in range(4)]
 
 
+AROUND_PREY = [(0, 1), (0, -1), (-1, 0), (1, 0)]  # the cells above, below, left and right of the prey
+
+
+def reference_targets(cells: list[tuple[int, int]], viewer: int, size: int) -> list[int]:
+    """Predator ``viewer``'s ``targets`` row after the thesis's 8, one state at a time."""
+    def distance(a, b):
+        return sum(min((p - q) % size, (q - p) % size) for p, q in zip(a, b))
+    me = cells[1 + viewer]
+    others = sorted((q for q in range(4) if q != viewer), key=lambda q: (distance(me, cells[1 + q]), q))
+    targets = [((cells[0][0] + dx) % size, (cells[0][1] + dy) % size) for dx, dy in AROUND_PREY]
+    reach = [[distance(cells[1 + q], cell) for cell in targets] for q in [viewer, *others]]
+    nearer = [sum(reach[k][c] < reach[0][c] for k in (1, 2, 3)) for c in range(4)]
+    as_near = [sum(reach[k][c] == reach[0][c] for k in (1, 2, 3)) for c in range(4)]
+    return [d for row in reach for d in row] + nearer + as_near + [int(q < viewer) for q in others]
+
+
+def test_the_targets_view_of_the_thesis_state_worked_by_hand():
+    # teammate 1 at (4, 2), prey at (0, 2): the cells around the prey are (0, 3), (0, 1),
+    # (4, 2) (its own cell) and (1, 2); its others nearest first are p2 (4, 4), p3 (2, 2), p0 (0, 0)
+    row = teammate_features(THESIS, 5, "targets")[0, 0].long().tolist()
+    assert row[:8] == [1, 0, 0, 2, -2, 0, 1, -2]
+    assert row[8:24] == [2, 2, 0, 2,   2, 3, 2, 4,   3, 3, 2, 1,   2, 1, 3, 3]  # p1, p2, p3, p0 to each cell
+    assert row[24:28] == [0, 1, 0, 1]  # p0 is one from the cell below, p3 one from the right one
+    assert row[28:32] == [2, 0, 0, 0]  # p2 and p0 are as far from the cell above as p1
+    assert row[32:] == [0, 0, 1]  # of p2, p3, p0 only p0 has a lower index than predator 1
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), size=st.sampled_from([3, 4, 5, 6, 10, 11, 20]))
+def test_targets_rows_match_a_one_state_reference(seed, size):
+    g = torch.Generator().manual_seed(seed)
+    positions = torch.cat((sample_start_positions(64, min(size, 4), g), sample_start_positions(64, size, g)))
+    features = predator_features(positions, size, inputs="targets")
+    assert features.shape == (128, 4, 35)
+    assert torch.equal(features[..., :8], predator_features(positions, size))
+    for b in range(0, 128, 7):
+        cells = [tuple(c) for c in positions[b].tolist()]
+        assert features[b, :, 8:].long().tolist() == [reference_targets(cells, v, size) for v in range(4)]
+
+
+def test_unknown_teammate_inputs_are_refused_by_name():
+    try:
+        predator_features(THESIS, 5, inputs="cells")
+    except ValueError as exc:
+        assert "'cells'" in str(exc) and "thesis, targets" in str(exc)
+    else:
+        raise AssertionError("unknown teammate inputs were accepted")
+
+
 def test_state_features_and_one_hot():
     assert state_features(THESIS).tolist() == [[0, 2, 0, 0, 4, 2, 4, 4, 2, 2]]
     one_hot = joint_action_one_hot(torch.tensor([[0, 3, 1, 2]]))

@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from adhoc_torchrl.envs.torus import deltas
+from adhoc_torchrl.learning.features import teammate_features
 from adhoc_torchrl.learning.precision import planner_models
 from adhoc_torchrl.learning.teammate_model import TeammateModel
 from adhoc_torchrl.learning.world_models import CategoricalWorldModel, WorldModel
@@ -48,9 +49,10 @@ def spread(world, states: torch.Tensor, joint: torch.Tensor) -> None:
         world.capture_head.net[-1].bias.sub_(world.capture_head.logits(states).median())
 
 
-def models(kind: type, size: int, slots: str = "shared", seed: int = 0, inputs: str = "absolute"):
+def models(kind: type, size: int, slots: str = "shared", seed: int = 0, inputs: str = "absolute",
+           teammate_inputs: str = "thesis"):
     torch.manual_seed(seed)
-    world, teammates = kind(size, inputs=inputs), TeammateModel(size, slots=slots)
+    world, teammates = kind(size, inputs=inputs), TeammateModel(size, slots=slots, inputs=teammate_inputs)
     states = crowded_states(BATCH, size, seed + 1)
     spread(world, states, torch.randint(4, (BATCH, 4), generator=torch.Generator().manual_seed(seed)))
     return world, teammates, states
@@ -105,13 +107,23 @@ def test_the_planner_copies_and_per_slot_teammates_step_alike(kind):
     assert all(torch.equal(want, have) for want, have in zip(expected, got))
 
 
-def test_plastic_nn_samples_its_teammates_as_the_model_does():
-    _, teammates, states = models(WorldModel, 20)
-    simulator = plastic_nn_simulator(teammates, 20)
+@pytest.mark.parametrize("teammate_inputs", ["thesis", "targets"])
+@pytest.mark.parametrize("size", [5, 20])
+def test_plastic_nn_samples_its_teammates_as_the_model_does(size, teammate_inputs):
+    _, teammates, states = models(WorldModel, size, teammate_inputs=teammate_inputs)
+    simulator = plastic_nn_simulator(teammates, size)
     assert isinstance(simulator.teammates, fused_step.FusedTeammates)
     draws = [simulator.teammates(states, torch.Generator().manual_seed(8)),
              teammates.sample_actions(states, torch.Generator().manual_seed(8))]
     assert torch.equal(*draws)
+
+
+@pytest.mark.parametrize("size", [4, 5, 10, 20])
+def test_the_compiled_targets_view_is_the_torch_one(size):
+    _, teammates, states = models(WorldModel, size, teammate_inputs="targets")
+    compiled = torch.empty((BATCH, 3, 35))
+    fused_step._teammate_features(states.numpy(), size, True, compiled.numpy())
+    assert torch.equal(compiled, teammate_features(states, size, "targets"))
 
 
 def test_a_joint_action_out_of_range_is_refused():

@@ -140,6 +140,7 @@ def test_the_guard_patches_every_holder(guard):
 @pytest.mark.parametrize("agent, world_model, rollout", [
     ("mcts", "mse", "random"), ("mcts_plus", "mse", "random"),
     *(pytest.param("mcts", *pair, marks=pytest.mark.slow) for pair in [("categorical", "random"), ("mse", "team"), ("categorical", "team")]),
+    pytest.param("mcts_plus", "mse", "team", marks=pytest.mark.slow),  # its team rollouts read predator 0's targets view
 ])
 def test_mcts_never_reads_the_true_rules_or_team(guard, tmp_path, agent, world_model, rollout):
     results = play(tmp_path, f"agent={agent}", f"learner.world_model={world_model}", f"planner.rollout={rollout}")

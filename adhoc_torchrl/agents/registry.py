@@ -30,7 +30,7 @@ AGENTS: dict[str, AgentBuilder] = {
     "plastic": build_plastic,
     "plastic_nn": build_plastic_nn,
     "mcts": build_mcts,
-    "mcts_plus": build_mcts,  # mcts with its world model on egocentric inputs (conf/agent/mcts_plus.yaml)
+    "mcts_plus": build_mcts,  # mcts with egocentric world inputs and targets teammate inputs (conf/agent/mcts_plus.yaml)
     "mcts_true_team": build_mcts_true_team,
     "mcts_library": build_mcts_library,
     "dqn": build_dqn,

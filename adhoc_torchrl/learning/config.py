@@ -8,6 +8,7 @@ from adhoc_torchrl.settings import Settings, choice, integer, number
 WORLD_MODEL_KINDS = ("mse", "categorical")  # learning/world_models.py's WORLD_MODELS, by name
 WORLD_INPUT_KINDS = ("absolute", "relative", "egocentric")  # learning/features.py's WORLD_INPUTS, by name
 TEAMMATE_MODEL_KINDS = ("shared", "per_slot")  # TeammateModel's slots (learning/teammate_model.py reads them here)
+TEAMMATE_INPUT_KINDS = ("thesis", "targets")  # learning/features.py's TEAMMATE_INPUTS, by name
 
 
 @dataclass(frozen=True)
@@ -17,6 +18,7 @@ class LearnerConfig(Settings):
     world_model: str = choice("mse", WORLD_MODEL_KINDS, doc="mse: the thesis's regression of the state change; categorical: a distribution per entity")
     world_inputs: str = choice("absolute", WORLD_INPUT_KINDS, doc="absolute: the 10 coordinates (the thesis); relative: each predator's offset from the prey (the torus's dynamics do not depend on where the prey stands); egocentric: each entity's own view (a predator's: its move, its offsets to the others, their moves; the prey's: its offsets to the predators), one network for the prey and one shared by the predators")
     teammate_model: str = choice("shared", TEAMMATE_MODEL_KINDS, doc="shared: one network for every teammate (the thesis); per_slot: one per teammate")
+    teammate_inputs: str = choice("thesis", TEAMMATE_INPUT_KINDS, doc="thesis: a teammate's offsets to the prey and to the others, nearest first; targets: those, then each predator's distance to each cell around the prey, how many others are nearer to each cell than the teammate and as near, and which others have a lower index")
     hidden: int = integer(128, minimum=1, doc="units of each hidden layer")
     lr: float = number(1e-3, low=0, low_open=True, doc="Adam learning rate")
     batch_size: int = integer(64, minimum=1, doc="transitions per gradient step")

@@ -15,6 +15,11 @@ from adhoc_torchrl.envs.torus import NUM_MOVES, deltas, signed_offset
 from adhoc_torchrl.envs.rules import NUM_ENTITIES, NUM_PREDATORS, PREY
 
 TEAMMATE_FEATURES = 8
+# the thesis's 8, then each predator's distance to each cell around the prey (4 x 4), how
+# many others are nearer to each cell than the viewer and how many as near (4 + 4), and
+# which of the three others (nearest first) has a lower index (3)
+TARGET_FEATURES = TEAMMATE_FEATURES + NUM_PREDATORS * NUM_MOVES + 2 * NUM_MOVES + (NUM_PREDATORS - 1)
+TEAMMATE_INPUTS = {"thesis": TEAMMATE_FEATURES, "targets": TARGET_FEATURES}  # a predator view's width, by kind
 STATE_FEATURES = 2 * NUM_ENTITIES
 RELATIVE_STATE_FEATURES = 2 * NUM_PREDATORS
 JOINT_ACTION_FEATURES = NUM_PREDATORS * NUM_MOVES
@@ -31,14 +36,23 @@ def _others_on(device: torch.device) -> torch.Tensor:
     return torch.tensor(others, device=device)
 
 
-def predator_features(positions: torch.Tensor, size: int, viewers: slice = slice(None)) -> torch.Tensor:
-    """Each predator's view of the state (thesis §5.3.1): [..., 5, 2] -> [..., 4, 8]
-    (or only the rows of ``viewers``, a slice of predators 0..3: -> [..., V, 8]).
+def predator_features(
+    positions: torch.Tensor, size: int, viewers: slice = slice(None), inputs: str = "thesis"
+) -> torch.Tensor:
+    """Each predator's view of the state: [..., 5, 2] -> [..., 4, F] (or only the rows of
+    ``viewers``, a slice of predators 0..3: -> [..., V, F]), F = ``TEAMMATE_INPUTS[inputs]``.
 
-    Row p holds the signed toroidal offset from predator p to the prey, then to
-    the other three predators nearest first (ties: lower index). Nothing in it
-    names a predator, so relabelling teammates permutes rows and nothing else,
-    which is what lets one network serve every (homogeneous) teammate.
+    ``thesis`` (§5.3.1): row p holds the signed toroidal offset from predator p to the
+    prey, then to the other three predators nearest first (ties: lower index). Nothing in
+    it names a predator, so relabelling teammates permutes rows and nothing else, which
+    is what lets one network serve every (homogeneous) teammate.
+
+    ``targets``: those 8, then what a rule that shares out the four cells around the prey
+    reads (the aware team's): the distance from each predator (the viewer, then the others
+    in the same order) to each cell (up, down, left, right of the prey), for each cell how
+    many others are nearer to it than the viewer and how many as near, and for each other
+    whether its index is below the viewer's (who wins a tie). All of it follows from the
+    positions; spelt out, a small network learns such a rule from far fewer states.
 
     The planner asks this of every simulated step, so it is computed with the
     batch innermost (every op on contiguous rows, not on pairs) and the three
@@ -62,19 +76,43 @@ def predator_features(positions: torch.Tensor, size: int, viewers: slice = slice
     ordered = torch.stack((torch.minimum(low, middle), torch.maximum(low, middle), last), 1)  # [V, 3, M]
     field = (1 << bits) - 1
     nearest = torch.stack(((ordered >> bits) & field, ordered & field), 2) - size  # [V, 3, 2, M]
-    features = torch.cat((to_prey, nearest.flatten(1, 2)), 1)  # [V, 8, M]
+    parts = [to_prey, nearest.flatten(1, 2)]
+    if inputs == "targets":
+        viewer = torch.arange(NUM_PREDATORS, device=device)[viewers]  # [V]
+        parts += _target_parts(to_prey, nearest, (ordered >> 2 * bits) % NUM_PREDATORS, viewer, size)
+    elif inputs != "thesis":
+        raise ValueError(f"teammate inputs {inputs!r} are unknown: choose one of {', '.join(TEAMMATE_INPUTS)}")
+    features = torch.cat(parts, 1)  # [V, F, M]
     return features.permute(2, 0, 1).to(torch.float32, memory_format=torch.contiguous_format).view(
-        *leading, -1, TEAMMATE_FEATURES)
+        *leading, -1, TEAMMATE_INPUTS[inputs])
 
 
-def teammate_features(positions: torch.Tensor, size: int) -> torch.Tensor:
-    """The views of teammates 1..3 (predators 1..3): [..., 5, 2] -> [..., 3, 8]."""
-    return predator_features(positions, size, slice(1, None))
+def _target_parts(
+    to_prey: torch.Tensor, nearest: torch.Tensor, nearest_index: torch.Tensor, viewer: torch.Tensor, size: int
+) -> list[torch.Tensor]:
+    """``targets``' 23 numbers after the thesis's 8 (``predator_features``), from the viewer's
+    offset to the prey [V, 2, M], to the others nearest first [V, 3, 2, M], their indices
+    [V, 3, M] and the viewer's [V]: -> [V, 16, M], [V, 4, M], [V, 4, M], [V, 3, M]."""
+    from_viewer = torch.cat((torch.zeros_like(nearest[:, :1]), nearest), 1)  # [V, 4 pred, 2, M]
+    cells = deltas(to_prey.device)[:NUM_MOVES].view(1, 1, NUM_MOVES, 2, 1)  # around the prey: prey + move
+    to_cells = (to_prey.unsqueeze(1) - from_viewer).unsqueeze(2) + cells  # [V, 4 pred, 4 cell, 2, M], unwrapped
+    wrapped = to_cells.remainder(size)
+    distance = torch.minimum(wrapped, size - wrapped).sum(3)  # [V, 4 pred, 4 cell, M]
+    own, rest = distance[:, :1], distance[:, 1:]
+    nearer = (rest < own).sum(1)  # [V, 4 cell, M]
+    as_near = (rest == own).sum(1)
+    lower = nearest_index < viewer.view(-1, 1, 1)  # [V, 3, M]
+    return [distance.flatten(1, 2), nearer, as_near, lower]
 
 
-def own_features(positions: torch.Tensor, size: int) -> torch.Tensor:
-    """Predator 0's view: [..., 5, 2] -> [..., 8]."""
-    return predator_features(positions, size, slice(0, 1)).squeeze(-2)
+def teammate_features(positions: torch.Tensor, size: int, inputs: str = "thesis") -> torch.Tensor:
+    """The views of teammates 1..3 (predators 1..3): [..., 5, 2] -> [..., 3, F]."""
+    return predator_features(positions, size, slice(1, None), inputs)
+
+
+def own_features(positions: torch.Tensor, size: int, inputs: str = "thesis") -> torch.Tensor:
+    """Predator 0's view: [..., 5, 2] -> [..., F]."""
+    return predator_features(positions, size, slice(0, 1), inputs).squeeze(-2)
 
 
 def state_features(positions: torch.Tensor) -> torch.Tensor:

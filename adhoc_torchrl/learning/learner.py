@@ -62,7 +62,7 @@ def initial_models(size: int, config: LearnerConfig, seed: int) -> tuple[Teammat
     ``learner_weights`` stream (the global RNG is left as it was)."""
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(stream_seed(seed, "learner_weights"))
-        teammate_model = TeammateModel(size, config.hidden, config.teammate_model)
+        teammate_model = TeammateModel(size, config.hidden, config.teammate_model, config.teammate_inputs)
         world_model = make_world_model(config.world_model, size, config.hidden, config.world_inputs)
     return teammate_model, world_model
 

@@ -13,7 +13,7 @@ from tensordict.nn import TensorDictModuleBase
 from adhoc_torchrl.envs.rules import check_size
 from adhoc_torchrl.envs.torus import NUM_MOVES
 from adhoc_torchrl.learning.config import TEAMMATE_MODEL_KINDS
-from adhoc_torchrl.learning.features import TEAMMATE_FEATURES, check_state, own_features, teammate_features
+from adhoc_torchrl.learning.features import TEAMMATE_INPUTS, check_state, own_features, teammate_features
 from adhoc_torchrl.learning.networks import PerSlotMLP, mlp
 from adhoc_torchrl.learning.sampling import sample_categorical, softmax
 
@@ -21,30 +21,33 @@ from adhoc_torchrl.learning.sampling import sample_categorical, softmax
 class TeammateModel(TensorDictModuleBase):
     """Distribution of each teammate's action, from its own view (features.teammate_features).
 
-    8 -> hidden -> hidden -> 4 with ReLU; softmax of the output gives the
-    probabilities. ``slots="shared"`` (the thesis's): one network for every
-    teammate, which suits a homogeneous team; ``"per_slot"``: one network per
-    teammate slot (``PerSlotMLP``), for teams whose members differ. ``forward``
-    writes the logits of teammates 1..3.
+    F -> hidden -> hidden -> 4 with ReLU, F = ``features.TEAMMATE_INPUTS[inputs]`` (8 for
+    the thesis's view); softmax of the output gives the probabilities. ``slots="shared"``
+    (the thesis's): one network for every teammate, which suits a homogeneous team;
+    ``"per_slot"``: one network per teammate slot (``PerSlotMLP``), for teams whose
+    members differ. ``forward`` writes the logits of teammates 1..3.
     """
 
     kind = "teammate"
 
-    def __init__(self, size: int, hidden: int = 128, slots: str = "shared"):
+    def __init__(self, size: int, hidden: int = 128, slots: str = "shared", inputs: str = "thesis"):
         super().__init__()
         if slots not in TEAMMATE_MODEL_KINDS:
             raise ValueError(f"teammate model {slots!r} is unknown: choose one of {', '.join(TEAMMATE_MODEL_KINDS)}")
+        if inputs not in TEAMMATE_INPUTS:
+            raise ValueError(f"teammate inputs {inputs!r} are unknown: choose one of {', '.join(TEAMMATE_INPUTS)}")
         self.size = check_size(size)
         self.hidden = hidden
         self.slots = slots
-        self.net = mlp(TEAMMATE_FEATURES, NUM_MOVES, hidden) if slots == "shared" else PerSlotMLP(
-            TEAMMATE_FEATURES, NUM_MOVES, hidden)
+        self.inputs = inputs
+        width = TEAMMATE_INPUTS[inputs]
+        self.net = mlp(width, NUM_MOVES, hidden) if slots == "shared" else PerSlotMLP(width, NUM_MOVES, hidden)
         self.in_keys = ["positions"]
         self.out_keys = ["teammate_logits"]
 
     def logits(self, positions: torch.Tensor) -> torch.Tensor:
         """[..., 5, 2] -> [..., 3, 4] action logits of teammates 1..3."""
-        return self.net(teammate_features(positions, self.size))
+        return self.net(teammate_features(positions, self.size, self.inputs))
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         return tensordict.set(self.out_keys[0], self.logits(tensordict.get(self.in_keys[0])))
@@ -66,7 +69,7 @@ class TeammateModel(TensorDictModuleBase):
         (first slot's) network on predator 0's own view."""
         check_state(positions)
         net = self.net.own if isinstance(self.net, PerSlotMLP) else self.net
-        return softmax(net(own_features(positions, self.size)))
+        return softmax(net(own_features(positions, self.size, self.inputs)))
 
     @torch.no_grad()
     def sample_as_team(self, positions: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:

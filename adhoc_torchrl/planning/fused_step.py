@@ -30,7 +30,7 @@ from adhoc_torchrl.envs.torus import DELTAS
 from adhoc_torchrl.learning.features import (
     CAPTURE_FEATURES,
     DISPLACEMENTS,
-    TEAMMATE_FEATURES,
+    TEAMMATE_INPUTS,
     WORLD_INPUTS,
     check_state,
 )
@@ -106,30 +106,52 @@ def _insert_sorted(keys, offsets, count, key, dx, dy):
 
 
 @_kernel
-def _teammate_features(positions, size, out):
-    """``features.teammate_features``: positions [B, 5, 2] int64 -> out [B, 3, 8] float32.
+def _teammate_features(positions, size, targets, out):
+    """``features.teammate_features``: positions [B, 5, 2] int64 -> out [B, 3, F] float32,
+    F = 8 (``thesis``) or 35 (``targets``).
 
     Row v (predator v + 1): its offset to the prey, then its offsets to the other
-    three predators ordered by toroidal distance, ties by lower index."""
+    three predators ordered by toroidal distance, ties by lower index; with ``targets``,
+    then each predator's distance to each cell around the prey, how many others are
+    nearer to each cell and as near, and which others have a lower index."""
     keys = np.empty(3, np.int64)
-    offsets = np.empty((3, 2), np.int64)
+    offsets = np.empty((4, 2), np.int64)  # row 0 the viewer's own (0, 0), then the others sorted
+    distance = np.empty((4, 4), np.int64)  # [predator, cell]
+    offsets[0, 0], offsets[0, 1] = 0, 0
     for b in range(positions.shape[0]):
         for v in range(3):
             seer = v + 2  # entity of predator v + 1
             x, y = positions[b, seer, 0], positions[b, seer, 1]
-            out[b, v, 0] = _offset(x, positions[b, 0, 0], size)
-            out[b, v, 1] = _offset(y, positions[b, 0, 1], size)
+            px = _offset(x, positions[b, 0, 0], size)
+            py = _offset(y, positions[b, 0, 1], size)
+            out[b, v, 0], out[b, v, 1] = px, py
             k = 0
             for other in range(4):
                 if other == v + 1:
                     continue
                 dx = _offset(x, positions[b, other + 1, 0], size)
                 dy = _offset(y, positions[b, other + 1, 1], size)
-                _insert_sorted(keys, offsets, k, (abs(dx) + abs(dy)) * 4 + other, dx, dy)
+                _insert_sorted(keys, offsets[1:], k, (abs(dx) + abs(dy)) * 4 + other, dx, dy)
                 k += 1
             for j in range(3):
-                out[b, v, 2 + 2 * j] = offsets[j, 0]
-                out[b, v, 3 + 2 * j] = offsets[j, 1]
+                out[b, v, 2 + 2 * j] = offsets[j + 1, 0]
+                out[b, v, 3 + 2 * j] = offsets[j + 1, 1]
+            if not targets:
+                continue
+            for p in range(4):
+                for c in range(4):
+                    cx = (px - offsets[p, 0] + _DELTAS[c, 0]) % size
+                    cy = (py - offsets[p, 1] + _DELTAS[c, 1]) % size
+                    distance[p, c] = min(cx, size - cx) + min(cy, size - cy)
+                    out[b, v, 8 + 4 * p + c] = distance[p, c]
+            for c in range(4):
+                nearer, as_near = 0, 0
+                for p in range(1, 4):
+                    nearer += distance[p, c] < distance[0, c]
+                    as_near += distance[p, c] == distance[0, c]
+                out[b, v, 24 + c], out[b, v, 28 + c] = nearer, as_near
+            for j in range(3):
+                out[b, v, 32 + j] = keys[j] % 4 < v + 1
 
 
 @_kernel
@@ -316,9 +338,9 @@ class FusedTeammates:
             return self.model.sample_actions(positions, generator)
         check_state(positions)
         model = _model(self.model)
-        features = torch.empty((positions.shape[0], NUM_PREDATORS - 1, TEAMMATE_FEATURES))
+        features = torch.empty((positions.shape[0], NUM_PREDATORS - 1, TEAMMATE_INPUTS[model.inputs]))
         with _interrupts_held():
-            _teammate_features(positions.contiguous().numpy(), model.size, features.numpy())
+            _teammate_features(positions.contiguous().numpy(), model.size, model.inputs == "targets", features.numpy())
         return sample_categorical(softmax(model.net(features)), generator)
 
 
