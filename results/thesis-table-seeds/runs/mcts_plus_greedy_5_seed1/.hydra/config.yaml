@@ -32,6 +32,7 @@ learner:
   world_model: mse
   world_inputs: egocentric
   teammate_model: shared
+  teammate_inputs: targets
   hidden: 128
   lr: 0.001
   batch_size: 64

@@ -1,6 +1,6 @@
 hydra:
   run:
-    dir: /tmp/exp/prey_greedy_5_seed4
+    dir: /tmp/exp/tgt_greedy_5_seed4
   sweep:
     dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}_${agent.name}_${team.name}_${world.size}
@@ -25,11 +25,12 @@ hydra:
       \                a sweep (hydra/launcher=parallel: side by side)\n\nAgents:\
       \  mcts (UCT over learned world and teammate models, the thesis's agent), plastic\
       \ (UCT\n         over the true rules and team), plastic_nn (true rules, learned\
-      \ teammate model),\n         mcts_plus (mcts whose world model reads the offsets\
-      \ from the prey),\n         mcts_true_team (learned world model, the true team),\
-      \ mcts_library (mcts with a\n         library of learned teammate models, one\
-      \ per team met), dqn (TorchRL's DQN),\n         handcoded (the team's own rule:\
-      \ the all-hand-coded team), random\nTeams:   greedy, aware, probabilistic, greedy_probabilistic,\
+      \ teammate model),\n         mcts_plus (mcts whose world model reads each entity's\
+      \ own view and whose\n         teammate model reads the cells around the prey),\n\
+      \         mcts_true_team (learned world model, the true team), mcts_library\
+      \ (mcts with a\n         library of learned teammate models, one per team met),\
+      \ dqn (TorchRL's DQN),\n         handcoded (the team's own rule: the all-hand-coded\
+      \ team), random\nTeams:   greedy, aware, probabilistic, greedy_probabilistic,\
       \ mixed (team.members=[A,B,C]: one rule\n         per teammate); options team.epsilon\
       \ (any team), team.cell_order, team.held_destination,\n         team.path (aware)\n\
       Worlds:  5, 10, 20, or world.size=N, ${allowed:world.size}\nPlanners: thesis\
@@ -118,19 +119,20 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=/tmp/exp/prey_greedy_5_seed4
+    - hydra.run.dir=/tmp/exp/tgt_greedy_5_seed4
     - hydra.mode=RUN
     task:
     - agent='mcts_plus'
     - team='greedy'
     - world='5'
+    - learner.teammate_inputs=targets
     - planner.precision=fp32
     - seed=4
     - threads=1
   job:
     name: train
     chdir: false
-    override_dirname: agent='mcts_plus',planner.precision=fp32,seed=4,team='greedy',threads=1,world='5'
+    override_dirname: agent='mcts_plus',learner.teammate_inputs=targets,planner.precision=fp32,seed=4,team='greedy',threads=1,world='5'
     id: ???
     num: ???
     config_name: config
@@ -144,7 +146,7 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /tmp/wt-prey
+    cwd: /tmp/wt-tgt
     config_sources:
     - path: hydra.conf
       schema: pkg
@@ -155,7 +157,7 @@ hydra:
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /tmp/exp/prey_greedy_5_seed4
+    output_dir: /tmp/exp/tgt_greedy_5_seed4
     choices:
       world: '5'
       team: greedy
