@@ -19,18 +19,22 @@ def test_planning_agents_build_from_their_configs(name, learns):
     assert rollout["root_visits"].sum(-1).eq(8).all()
 
 
-def test_mcts_plus_is_mcts_with_egocentric_world_inputs_and_every_setting_still_open():
+def test_mcts_plus_is_mcts_with_its_two_inputs_and_every_setting_still_open():
     from adhoc_torchrl.learning.world_models import WorldModel
 
     plus, thesis = compose_config("agent=mcts_plus"), compose_config("agent=mcts")
-    assert (plus.learner.world_model, plus.learner.world_inputs) == ("mse", "egocentric")
-    assert (thesis.learner.world_model, thesis.learner.world_inputs) == ("mse", "absolute")
+    assert (plus.learner.world_model, plus.learner.world_inputs, plus.learner.teammate_inputs) == (
+        "mse", "egocentric", "targets")
+    assert (thesis.learner.world_model, thesis.learner.world_inputs, thesis.learner.teammate_inputs) == (
+        "mse", "absolute", "thesis")
     assert plus.planner == thesis.planner and plus.agent.name == "mcts_plus"
-    assert {**plus.learner, "world_inputs": "absolute"} == {**thesis.learner}  # the one change
+    assert {**plus.learner, "world_inputs": "absolute", "teammate_inputs": "thesis"} == {**thesis.learner}  # the two changes
     env = AdHocEnv("greedy", size=5, batch_size=2, seed=0, max_steps=4)
-    world = make_agent(plus, env).learner.world_model
-    assert isinstance(world, WorldModel) and world.inputs == "egocentric"
+    learner = make_agent(plus, env).learner
+    assert isinstance(learner.world_model, WorldModel) and learner.world_model.inputs == "egocentric"
+    assert learner.teammate_model.inputs == "targets"
     assert compose_config("agent=mcts_plus", "learner.world_model=categorical").learner.world_model == "categorical"
+    assert compose_config("agent=mcts_plus", "learner.teammate_inputs=thesis").learner.teammate_inputs == "thesis"
     assert compose_config("agent=mcts_plus", "planner=lean").planner.playouts == compose_config("planner=lean").planner.playouts
 
 
