@@ -20,7 +20,7 @@ import torch
 import torch.nn.functional as F
 
 from adhoc_torchrl.envs.registry import make_team
-from adhoc_torchrl.experiment.truth import team_action_shares
+from adhoc_torchrl.experiment.truth import scores_against_shares, team_action_shares
 from adhoc_torchrl.learning.config import TEAMMATE_INPUT_KINDS
 from adhoc_torchrl.learning.teammate_model import TeammateModel
 from adhoc_torchrl.machine import machine_line
@@ -44,16 +44,6 @@ def fitted(kind: str, positions: torch.Tensor, actions: torch.Tensor, size: int,
     return model
 
 
-def scores(model: TeammateModel, positions: torch.Tensor, truth: torch.Tensor) -> tuple[float, float]:
-    """(KL from the true shares [n, 3, 4], share of top moves the team can take)."""
-    with torch.no_grad():
-        log_model = model.logits(positions).log_softmax(-1).double()
-    cross = -torch.where(truth > 0, truth * log_model, 0.0).sum(-1)
-    entropy = -torch.special.xlogy(truth, truth).sum(-1)
-    hit = truth.gather(-1, log_model.argmax(-1, keepdim=True)) > 0
-    return (cross - entropy).mean().item(), hit.double().mean().item()
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", type=Path)
@@ -73,10 +63,11 @@ def main() -> None:
         cut = int(TRAIN_SHARE * positions.shape[0])
         truth = team_action_shares(team, positions[cut:], size, TEAM_DRAWS, torch.Generator().manual_seed(0))
         for kind in TEAMMATE_INPUT_KINDS:
-            measured = [scores(fitted(kind, positions[:cut], actions[:cut], size, config["learner"], args.epochs, seed),
-                               positions[cut:], truth) for seed in range(args.seeds)]
-            kl = " / ".join(f"{m[0]:.3f}" for m in measured)
-            hit = " / ".join(f"{m[1]:.3f}" for m in measured)
+            measured = [scores_against_shares(
+                fitted(kind, positions[:cut], actions[:cut], size, config["learner"], args.epochs, seed),
+                positions[cut:], truth) for seed in range(args.seeds)]
+            kl = " / ".join(f"{m['teammate_kl']:.3f}" for m in measured)
+            hit = " / ".join(f"{m['teammate_top_hit']:.3f}" for m in measured)
             print(f"| {run.name} | {positions.shape[0]} | `{kind}` | {kl} | {hit} |", flush=True)
 
 

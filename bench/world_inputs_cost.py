@@ -17,6 +17,8 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from functools import partial
+from typing import Callable
 
 import torch
 
@@ -29,22 +31,26 @@ from adhoc_torchrl.planning.simulators import learned_simulator
 from adhoc_torchrl.testing.play import team_states
 
 
-def step_ms(simulator, states: torch.Tensor, actions: torch.Tensor, steps: int) -> float:
-    """Milliseconds of one ``simulator.step`` on ``states``, over ``steps`` calls."""
+def call_ms(call: Callable[[torch.Generator], object], calls: int) -> float:
+    """Milliseconds of one ``call(generator)``, over ``calls`` calls."""
     generator = torch.Generator().manual_seed(0)
     began = time.perf_counter()
-    for _ in range(steps):
-        simulator.step(states, actions, generator)
-    return 1e3 * (time.perf_counter() - began) / steps
+    for _ in range(calls):
+        call(generator)
+    return 1e3 * (time.perf_counter() - began) / calls
 
 
-def draw_ms(simulator, states: torch.Tensor, steps: int) -> float:
-    """Milliseconds of one draw of the teammates' actions on ``states``, over ``steps`` calls."""
-    generator = torch.Generator().manual_seed(0)
-    began = time.perf_counter()
-    for _ in range(steps):
-        simulator.teammates(states, generator)
-    return 1e3 * (time.perf_counter() - began) / steps
+def medians_in_turn(calls: dict[str, Callable[[torch.Generator], object]], steps: int, rounds: int) -> dict[str, float]:
+    """Each call's median milliseconds over ``rounds`` rounds, the calls timed in turn within
+    each round (so that a noisy machine slows them alike), after a warm-up that compiles
+    or loads the kernels."""
+    for call in calls.values():
+        call_ms(call, 3)
+    times = {name: [] for name in calls}
+    for _ in range(rounds):
+        for name, call in calls.items():
+            times[name].append(call_ms(call, steps))
+    return {name: statistics.median(ms) for name, ms in times.items()}
 
 
 def teammate_rows(sizes: list[int], batch: int, steps: int, rounds: int) -> None:
@@ -55,14 +61,9 @@ def teammate_rows(sizes: list[int], batch: int, steps: int, rounds: int) -> None
         states = team_states(greedy, size, torch.Generator().manual_seed(size), batch=batch)[-batch:]
         torch.manual_seed(0)
         world = make_world_model("mse", size)
-        simulators = {kind: learned_simulator(world, TeammateModel(size, inputs=kind)) for kind in TEAMMATE_INPUT_KINDS}
-        for simulator in simulators.values():
-            draw_ms(simulator, states, 3)
-        times = {kind: [] for kind in TEAMMATE_INPUT_KINDS}
-        for _ in range(rounds):
-            for kind, simulator in simulators.items():
-                times[kind].append(draw_ms(simulator, states, steps))
-        median = {kind: statistics.median(ms) for kind, ms in times.items()}
+        draws = {kind: partial(learned_simulator(world, TeammateModel(size, inputs=kind)).teammates, states)
+                 for kind in TEAMMATE_INPUT_KINDS}
+        median = medians_in_turn(draws, steps, rounds)
         print(f"{size:>3} " + " ".join(f"{median[k]:>14.3f}" for k in TEAMMATE_INPUT_KINDS) + " "
               + " ".join(f"{median[k] / median['thesis']:>16.2f}" for k in TEAMMATE_INPUT_KINDS[1:]), flush=True)
 
@@ -86,15 +87,9 @@ def main() -> None:
         for world_model in WORLD_MODEL_KINDS:
             torch.manual_seed(0)
             teammates = TeammateModel(size)
-            simulators = {kind: learned_simulator(make_world_model(world_model, size, inputs=kind), teammates)
-                          for kind in WORLD_INPUT_KINDS}
-            for simulator in simulators.values():  # compile (or load) the kernels before timing
-                step_ms(simulator, states, actions, 3)
-            times = {kind: [] for kind in WORLD_INPUT_KINDS}
-            for _ in range(args.rounds):
-                for kind, simulator in simulators.items():
-                    times[kind].append(step_ms(simulator, states, actions, args.steps))
-            median = {kind: statistics.median(ms) for kind, ms in times.items()}
+            steps = {kind: partial(learned_simulator(make_world_model(world_model, size, inputs=kind), teammates).step,
+                                   states, actions) for kind in WORLD_INPUT_KINDS}
+            median = medians_in_turn(steps, args.steps, args.rounds)
             print(f"{size:>3} {world_model:<11} " + " ".join(f"{median[k]:>14.3f}" for k in WORLD_INPUT_KINDS) + " "
                   + " ".join(f"{median[k] / median['absolute']:>14.2f}" for k in WORLD_INPUT_KINDS[1:]), flush=True)
     teammate_rows(args.sizes, args.batch, args.steps, args.rounds)

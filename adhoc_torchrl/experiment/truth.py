@@ -123,7 +123,12 @@ def teammate_scores(
 ) -> dict[str, float]:
     """Cross-entropy and KL (nats) of the teammate model against the true team, and its
     top-hit rate, each the mean over states and teammates."""
-    truth = team_action_shares(team, positions, size, draws, generator)  # [B, 3, 4]
+    return scores_against_shares(model, positions, team_action_shares(team, positions, size, draws, generator))
+
+
+def scores_against_shares(model: TeammateModel | PlannerCopy, positions: torch.Tensor, truth: torch.Tensor) -> dict[str, float]:
+    """``teammate_scores`` against given true shares [B, 3, 4] (``team_action_shares``), so
+    that several models can be scored on one draw of them."""
     log_model = computing_module(model).logits(positions).log_softmax(-1).double()  # [B, 3, 4]
     cross = -torch.where(truth > 0, truth * log_model, 0.0).sum(-1)
     entropy = -torch.special.xlogy(truth, truth).sum(-1)
