@@ -26,7 +26,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, CheckpointError, Terminated, interrupt_behind, run_is_complete
 from adhoc_torchrl.experiment.config import ConfigError, compose_config, override_key, quote_group_values, refusal, validate
-from adhoc_torchrl.machine import torch_threads
+from adhoc_torchrl.machine import machine_line, torch_threads
 
 SWEEP = ("-m", "--multirun")
 log = logging.getLogger("train")
@@ -60,7 +60,9 @@ def run_job(cfg: DictConfig) -> None:
         if run_is_complete(cfg, run_dir):
             log.info(f"the run in {run_dir} is complete: nothing to do")
             return
-        log.info(f"run directory: {run_dir}; torch threads: {torch_threads(cfg.threads)} (threads={cfg.threads})")
+        # every start names its machine: a run resumed elsewhere says where each part ran
+        log.info(f"run directory: {run_dir}; torch threads: {torch_threads(cfg.threads)} (threads={cfg.threads}); "
+                 f"{machine_line(cfg.device)}")
         run(cfg, run_dir, progress=hydra_cfg.mode == RunMode.RUN and sys.stderr.isatty(), announce=log.info)
     except KeyboardInterrupt as interrupt:
         interrupt.run_dir = run_dir  # where ``train`` says to resume

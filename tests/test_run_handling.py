@@ -15,7 +15,7 @@ from adhoc_torchrl import cli
 from adhoc_torchrl.experiment.checkpoint import Terminated, raise_pending, sigterm_as_interrupt
 from adhoc_torchrl.experiment.config import compose_config
 from adhoc_torchrl.experiment.protocol import Experiment, run
-from adhoc_torchrl.machine import available_cores
+from adhoc_torchrl.machine import available_cores, machine_line
 from adhoc_torchrl.testing.command_line import refused_in_one_line, train
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -290,7 +290,8 @@ def test_a_run_says_where_it_is_and_each_score_as_it_comes_and_logs_them(tmp_pat
     assert result.returncode == 0, result.stderr
     lines = result.stdout.strip().splitlines()
     # a single run's threads=auto is every core this process may use
-    assert lines[0] == f"run directory: {tmp_path / 'run'}; torch threads: {available_cores()} (threads=auto)"
+    assert lines[0] == (f"run directory: {tmp_path / 'run'}; torch threads: {available_cores()} (threads=auto); "
+                        f"{machine_line()}")
     assert "after 1 training episode:" in lines[1] and "after 2 training episodes:" in lines[2]
     assert "[torchrl]" not in result.stdout and "\x1b" not in result.stdout  # TorchRL's INFO lines stay off
     logged = (tmp_path / "run" / "train.log").read_text()
