@@ -57,6 +57,47 @@ def test_metrics_are_named_and_bounded(episodes):
     assert ("capture/recall" in metrics) == bool(held["next", "terminated"].any())
 
 
+def step_sizes(learner: OnlineLearner, episodes, count: int) -> list[float]:
+    """Adam's step size in each episode's updates, read as the updates run."""
+    seen = []
+    original = learner.optimizer.step
+
+    def step(*args, **kwargs):
+        seen.append(learner.optimizer.param_groups[0]["lr"])
+        return original(*args, **kwargs)
+
+    learner.optimizer.step = step
+    rates = []
+    for index in range(count):
+        seen.clear()
+        learner.observe(episodes[index])
+        assert len(set(seen)) == 1
+        rates.append(seen[0])
+    return rates
+
+
+def test_learning_rate_is_constant_unless_it_decays(episodes):
+    assert step_sizes(OnlineLearner(5, LearnerConfig(lr=2e-3), seed=0), episodes, 4) == [2e-3] * 4
+    decaying = step_sizes(OnlineLearner(5, LearnerConfig(lr=2e-3, lr_decay=2), seed=0), episodes, 4)
+    assert decaying == pytest.approx([2e-3, 2e-3 / 1.5, 1e-3, 2e-3 / 2.5])
+
+
+def test_a_restored_learner_decays_as_an_uninterrupted_one(episodes):
+    config = LearnerConfig(lr_decay=1, batch_size=16)
+    straight = OnlineLearner(5, config, seed=2)
+    for index in range(4):
+        straight.observe(episodes[index])
+    first = OnlineLearner(5, config, seed=2)
+    for index in range(2):
+        first.observe(episodes[index])
+    resumed = OnlineLearner(5, config, seed=2)
+    resumed.load_state_dict(first.state_dict())
+    assert step_sizes(resumed, episodes[2:], 2) == pytest.approx([1e-3 / 3, 1e-3 / 4])
+    models = (resumed.world_model, resumed.teammate_model), (straight.world_model, straight.teammate_model)
+    for mine, theirs in zip(*models):
+        assert all(torch.equal(a, b) for a, b in zip(mine.parameters(), theirs.parameters()))
+
+
 def test_learning_does_not_touch_the_global_rng(episodes):
     torch.manual_seed(0)
     expected = torch.rand(3)
@@ -67,7 +108,8 @@ def test_learning_does_not_touch_the_global_rng(episodes):
 
 @pytest.mark.parametrize(
     "kwargs, message",
-    [({"data": "all"}, "data='all' is invalid"), ({"epochs": 0}, "epochs=0 is invalid"), ({"lr": -1.0}, "lr=-1.0 is invalid")],
+    [({"data": "all"}, "data='all' is invalid"), ({"epochs": 0}, "epochs=0 is invalid"), ({"lr": -1.0}, "lr=-1.0 is invalid"),
+     ({"lr_decay": -1}, "lr_decay=-1 is invalid")],
 )
 def test_bad_config_is_named(kwargs, message):
     with pytest.raises(ValueError, match=message):

@@ -21,6 +21,7 @@ class LearnerConfig(Settings):
     teammate_inputs: str = choice("thesis", TEAMMATE_INPUT_KINDS, doc="thesis: a teammate's offsets to the prey and to the others, nearest first; targets: those, then each predator's distance to each cell around the prey, how many others are nearer to each cell than the teammate and as near, and which others have a lower index")
     hidden: int = integer(128, minimum=1, doc="units of each hidden layer")
     lr: float = number(1e-3, low=0, low_open=True, doc="Adam learning rate")
+    lr_decay: int = integer(0, minimum=0, doc="0: lr throughout (the thesis); h > 0: the updates after k earlier episodes take lr / (1 + k / h), half of lr after h")
     batch_size: int = integer(64, minimum=1, doc="transitions per gradient step")
     epochs: int = integer(1, minimum=1, doc="passes over the data after each training episode")
     data: str = choice("buffer", ("buffer", "episode"), doc="buffer: every transition so far; episode: the last episode only (the thesis text)")

@@ -2,7 +2,8 @@
 
 After each episode its transitions go into the replay buffer and the models
 take ``epochs`` passes of Adam over the buffer (``data="buffer"``, docs/learning.md)
-or over that episode alone (``data="episode"``, the thesis text's variant).
+or over that episode alone (``data="episode"``, the thesis text's variant), at
+``set_learning_rate``'s step size.
 """
 from __future__ import annotations
 
@@ -57,6 +58,16 @@ def fit(
     return {**{f"loss/{key.removeprefix('loss_')}": total / steps for key, total in totals.items()}, "data/updates": float(steps)}
 
 
+def set_learning_rate(optimizer: torch.optim.Optimizer, config: LearnerConfig, episodes_before: int) -> None:
+    """The step size of the updates after an episode, ``episodes_before`` episodes into a run:
+    ``lr``, or with ``lr_decay`` h > 0, ``lr / (1 + episodes_before / h)``. Early updates keep
+    ``lr``'s pace; late ones, over a buffer mostly of the agent's own exploration, fit it less
+    tightly (docs/learning.md, "The learning rate")."""
+    rate = config.lr if config.lr_decay == 0 else config.lr / (1 + episodes_before / config.lr_decay)
+    for group in optimizer.param_groups:
+        group["lr"] = rate
+
+
 def initial_models(size: int, config: LearnerConfig, seed: int) -> tuple[TeammateModel, WorldModel | CategoricalWorldModel]:
     """The teammate and world models with their initial weights, from the run seed's
     ``learner_weights`` stream (the global RNG is left as it was)."""
@@ -106,6 +117,7 @@ class OnlineLearner:
         if episode.shape[0] == 0:
             raise ValueError("rollout holds no transitions: nothing to learn from")
         self.buffer.extend(episode)
+        set_learning_rate(self.optimizer, self.config, self.episodes)
         self.episodes += 1
         epochs = (epoch_batches(self.config, self.buffer, episode, self.generator) for _ in range(self.config.epochs))
         return {**fit(self.losses, self.optimizer, epochs), "data/transitions": float(len(self.buffer))}

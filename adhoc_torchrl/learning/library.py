@@ -38,7 +38,7 @@ from tensordict import TensorDictBase
 
 from adhoc_torchrl.learning.buffer import buffer_contents, make_transition_buffer, restore_buffer
 from adhoc_torchrl.learning.config import LearnerConfig, LibraryConfig
-from adhoc_torchrl.learning.learner import epoch_batches, fit
+from adhoc_torchrl.learning.learner import epoch_batches, fit, set_learning_rate
 from adhoc_torchrl.learning.losses import TeammateLoss
 from adhoc_torchrl.learning.teammate_model import TeammateModel
 from adhoc_torchrl.learning.precision import planner_models
@@ -60,6 +60,7 @@ class LibraryEntry:
 
     def learn(self, episode: TensorDictBase, config: LearnerConfig) -> dict[str, float]:
         self.buffer.extend(episode)
+        set_learning_rate(self.optimizer, config, self.episodes)
         self.episodes += 1
         epochs = (epoch_batches(config, self.buffer, episode, self.generator) for _ in range(config.epochs))
         return fit([self.loss], self.optimizer, epochs)

@@ -1,0 +1,104 @@
+"""What the learner's settings do to its models, measured against the truth on one run's own data.
+
+For each run directory given (its ``checkpoint.pt``: a learning agent's replay buffer, its
+episodes in the order they came), fresh learners (``OnlineLearner``, the run's seed and
+learner settings) learn from those same episodes in the same order, as the run's learner
+did: after each episode, ``learner.epochs`` passes over the data so far. One learner keeps
+the run's settings (with the changes of ``--base``, if any); each of the others changes one
+more (``--variants``). After each episode
+count of ``--after`` every learner's models are scored against the run's true team and
+the rules (``experiment.truth``) on states the true team visits (random starts and 12 steps
+of its play, ``testing.play.team_states``; the joint action is the team's, predator 0's
+move random): the teammate model's KL and top hit, the world model's total variation and
+floored KL, and the capture head's error.
+
+The data is held fixed: what differs between the rows is how the models learn from it, not
+what the agent, planning with them, went on to collect. It screens learner settings for a
+run in play; it does not replace one.
+
+    PYTHONPATH=. python bench/learner_replay.py RUN_DIR [RUN_DIR ...] [--base epochs=1] [--variants epochs=3 lr=0.0003] [--after 50 200]
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from pathlib import Path
+
+import torch
+
+from adhoc_torchrl.envs.registry import make_team
+from adhoc_torchrl.envs.torus import NUM_MOVES
+from adhoc_torchrl.experiment.truth import teammate_scores, world_scores
+from adhoc_torchrl.learning.config import LearnerConfig
+from adhoc_torchrl.learning.learner import OnlineLearner
+from adhoc_torchrl.machine import machine_line
+from adhoc_torchrl.testing.play import team_states
+
+TEAM_DRAWS = 256
+WORLD_SAMPLES = 64  # the mse model is deterministic: one draw would do; the categorical one needs a few dozen
+
+
+def episodes_of(transitions) -> list:
+    """The buffer's transitions [n] cut at each ``done`` into the episodes they came in."""
+    ends = (transitions["next", "done"].view(-1).nonzero().view(-1) + 1).tolist()
+    starts = [0, *ends[:-1]]
+    return [transitions[start:end] for start, end in zip(starts, ends)]
+
+
+def variant(config: LearnerConfig, change: str) -> LearnerConfig:
+    """``config`` with one ``key=value`` change, the value read as the field's type."""
+    key, _, value = change.partition("=")
+    fields = {field.name: field for field in dataclasses.fields(config)}
+    if key not in fields or not value:
+        raise SystemExit(f"{change!r} is not KEY=VALUE with KEY one of {', '.join(fields)}")
+    return dataclasses.replace(config, **{key: type(getattr(config, key))(value)})
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", nargs="+", type=Path)
+    parser.add_argument("--base", nargs="*", default=[], help="changes to the run's learner settings for every row, KEY=VALUE")
+    parser.add_argument("--variants", nargs="*", default=["epochs=3"], help="one learner setting changed per row, KEY=VALUE")
+    parser.add_argument("--after", nargs="+", type=int, default=[50, 200])
+    parser.add_argument("--states", type=int, default=300, help="starts of the team's play to score on (13 states each)")
+    args = parser.parse_args()
+    print(machine_line(), flush=True)
+    torch.set_num_threads(1)
+    print("| run | learner | after | teammate KL | top hit | world TV | world KL | capture error | learner s |")
+    print("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    for run in args.runs:
+        state = torch.load(run / "checkpoint.pt", map_location="cpu", weights_only=False)
+        config = state["config"]
+        size, seed = config["world"]["size"], config["seed"]
+        team = make_team(config["team"]["name"], **{k: v for k, v in config["team"].items() if k != "name"})
+        episodes = episodes_of(state["agent"]["learner"]["transitions"].exclude("index"))
+        generator = torch.Generator().manual_seed(0)
+        positions = team_states(team, size, generator, batch=args.states, steps=12)  # [B, 5, 2]
+        joint = team(positions, size, generator).clone()
+        joint[:, 0] = torch.randint(0, NUM_MOVES, (positions.shape[0],), generator=generator)
+        base = LearnerConfig(**config["learner"])
+        for change in args.base:
+            base = variant(base, change)
+        for change in ["base", *args.variants]:
+            learner_config = base if change == "base" else variant(base, change)
+            learner = OnlineLearner(size, learner_config, seed=seed)
+            seconds = 0.0
+            for count, episode in enumerate(episodes[: max(args.after)], start=1):
+                start = time.perf_counter()
+                learner.learn(episode)
+                seconds += time.perf_counter() - start
+                if count not in args.after:
+                    continue
+                scoring = torch.Generator().manual_seed(1)
+                with torch.no_grad():
+                    mates = teammate_scores(learner.teammate_model, team, positions, size, TEAM_DRAWS, scoring)
+                    world = world_scores(learner.world_model, positions, joint, size, config["world"]["prey_can_stay"],
+                                         WORLD_SAMPLES, scoring)
+                print(f"| {run.name} | {change} | {count} | {mates['teammate_kl']:.3f} | {mates['teammate_top_hit']:.3f} "
+                      f"| {world['world_tv']:.3f} | {world['world_kl']:.2f} | {world['capture_error']:.3f} | {seconds:.0f} |",
+                      flush=True)
+
+
+if __name__ == "__main__":
+    main()
