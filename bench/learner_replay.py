@@ -26,9 +26,11 @@ import time
 from pathlib import Path
 
 import torch
+from omegaconf import OmegaConf
 
 from adhoc_torchrl.envs.registry import make_team
 from adhoc_torchrl.envs.torus import NUM_MOVES
+from adhoc_torchrl.experiment.schedule import team_options
 from adhoc_torchrl.experiment.truth import teammate_scores, world_scores
 from adhoc_torchrl.learning.config import LearnerConfig
 from adhoc_torchrl.learning.learner import OnlineLearner
@@ -37,6 +39,12 @@ from adhoc_torchrl.testing.play import team_states
 
 TEAM_DRAWS = 256
 WORLD_SAMPLES = 64  # the mse model is deterministic: one draw would do; the categorical one needs a few dozen
+COLUMNS = ("run", "learner", "after", "teammate KL", "top hit", "world TV", "world KL", "capture error", "learner s")
+LEFT = 2  # the first two columns are text, the rest numbers (right-aligned)
+
+
+def row(cells) -> str:
+    return "| " + " | ".join(map(str, cells)) + " |"
 
 
 def episodes_of(transitions) -> list:
@@ -55,6 +63,39 @@ def variant(config: LearnerConfig, change: str) -> LearnerConfig:
     return dataclasses.replace(config, **{key: type(getattr(config, key))(value)})
 
 
+def replay(run: Path, base_changes: list[str], variants: list[str], after: list[int], starts: int) -> None:
+    """The table's rows of one run directory: its data, each learner setting, each checkpoint."""
+    state = torch.load(run / "checkpoint.pt", map_location="cpu", weights_only=False)
+    config = state["config"]
+    size, seed = config["world"]["size"], config["seed"]
+    team = make_team(config["team"]["name"], **team_options(OmegaConf.create(config)))
+    episodes = episodes_of(state["agent"]["learner"]["transitions"].exclude("index"))
+    generator = torch.Generator().manual_seed(0)
+    positions = team_states(team, size, generator, batch=starts, steps=12)  # [B, 5, 2]
+    joint = team(positions, size, generator).clone()
+    joint[:, 0] = torch.randint(0, NUM_MOVES, (positions.shape[0],), generator=generator)
+    base = LearnerConfig(**config["learner"])
+    for change in base_changes:
+        base = variant(base, change)
+    for change in ["base", *variants]:
+        learner = OnlineLearner(size, base if change == "base" else variant(base, change), seed=seed)
+        seconds = 0.0
+        for count, episode in enumerate(episodes[: max(after)], start=1):
+            start = time.perf_counter()
+            learner.learn(episode)
+            seconds += time.perf_counter() - start
+            if count not in after:
+                continue
+            scoring = torch.Generator().manual_seed(1)
+            with torch.no_grad():
+                mates = teammate_scores(learner.teammate_model, team, positions, size, TEAM_DRAWS, scoring)
+                world = world_scores(learner.world_model, positions, joint, size, config["world"]["prey_can_stay"],
+                                     WORLD_SAMPLES, scoring)
+            print(row([run.name, change, count, f"{mates['teammate_kl']:.3f}", f"{mates['teammate_top_hit']:.3f}",
+                       f"{world['world_tv']:.3f}", f"{world['world_kl']:.2f}", f"{world['capture_error']:.3f}", f"{seconds:.0f}"]),
+                  flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", type=Path)
@@ -63,41 +104,10 @@ def main() -> None:
     parser.add_argument("--after", nargs="+", type=int, default=[50, 200])
     parser.add_argument("--states", type=int, default=300, help="starts of the team's play to score on (13 states each)")
     args = parser.parse_args()
-    print(machine_line(), flush=True)
     torch.set_num_threads(1)
-    print("| run | learner | after | teammate KL | top hit | world TV | world KL | capture error | learner s |")
-    print("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    print(machine_line(), row(COLUMNS), row(["---"] * LEFT + ["---:"] * (len(COLUMNS) - LEFT)), sep="\n", flush=True)
     for run in args.runs:
-        state = torch.load(run / "checkpoint.pt", map_location="cpu", weights_only=False)
-        config = state["config"]
-        size, seed = config["world"]["size"], config["seed"]
-        team = make_team(config["team"]["name"], **{k: v for k, v in config["team"].items() if k != "name"})
-        episodes = episodes_of(state["agent"]["learner"]["transitions"].exclude("index"))
-        generator = torch.Generator().manual_seed(0)
-        positions = team_states(team, size, generator, batch=args.states, steps=12)  # [B, 5, 2]
-        joint = team(positions, size, generator).clone()
-        joint[:, 0] = torch.randint(0, NUM_MOVES, (positions.shape[0],), generator=generator)
-        base = LearnerConfig(**config["learner"])
-        for change in args.base:
-            base = variant(base, change)
-        for change in ["base", *args.variants]:
-            learner_config = base if change == "base" else variant(base, change)
-            learner = OnlineLearner(size, learner_config, seed=seed)
-            seconds = 0.0
-            for count, episode in enumerate(episodes[: max(args.after)], start=1):
-                start = time.perf_counter()
-                learner.learn(episode)
-                seconds += time.perf_counter() - start
-                if count not in args.after:
-                    continue
-                scoring = torch.Generator().manual_seed(1)
-                with torch.no_grad():
-                    mates = teammate_scores(learner.teammate_model, team, positions, size, TEAM_DRAWS, scoring)
-                    world = world_scores(learner.world_model, positions, joint, size, config["world"]["prey_can_stay"],
-                                         WORLD_SAMPLES, scoring)
-                print(f"| {run.name} | {change} | {count} | {mates['teammate_kl']:.3f} | {mates['teammate_top_hit']:.3f} "
-                      f"| {world['world_tv']:.3f} | {world['world_kl']:.2f} | {world['capture_error']:.3f} | {seconds:.0f} |",
-                      flush=True)
+        replay(run, args.base, args.variants, args.after, args.states)
 
 
 if __name__ == "__main__":
