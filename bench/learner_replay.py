@@ -60,7 +60,10 @@ def variant(config: LearnerConfig, change: str) -> LearnerConfig:
     fields = {field.name: field for field in dataclasses.fields(config)}
     if key not in fields or not value:
         raise SystemExit(f"{change!r} is not KEY=VALUE with KEY one of {', '.join(fields)}")
-    return dataclasses.replace(config, **{key: type(getattr(config, key))(value)})
+    try:
+        return dataclasses.replace(config, **{key: type(getattr(config, key))(value)})
+    except ValueError as error:  # a value of the wrong type, or one the setting's check refuses
+        raise SystemExit(f"{change!r}: {error}") from None
 
 
 def replay(run: Path, base_changes: list[str], variants: list[str], after: list[int], starts: int) -> None:
@@ -77,8 +80,9 @@ def replay(run: Path, base_changes: list[str], variants: list[str], after: list[
     base = LearnerConfig(**config["learner"])
     for change in base_changes:
         base = variant(base, change)
-    for change in ["base", *variants]:
-        learner = OnlineLearner(size, base if change == "base" else variant(base, change), seed=seed)
+    learners = [("base", base), *((change, variant(base, change)) for change in variants)]  # every change checked first
+    for change, learner_config in learners:
+        learner = OnlineLearner(size, learner_config, seed=seed)
         seconds = 0.0
         for count, episode in enumerate(episodes[: max(after)], start=1):
             start = time.perf_counter()
