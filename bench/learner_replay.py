@@ -8,8 +8,8 @@ the run's settings (with the changes of ``--base``, if any); each of the others 
 more (``--variants``). After each episode
 count of ``--after`` every learner's models are scored against the run's true team and
 the rules (``experiment.truth``) on states the true team visits (random starts and 12 steps
-of its play, ``testing.play.team_states``; the joint action is the team's, predator 0's
-move random): the teammate model's KL and top hit, the world model's total variation and
+of its play with the team's joint action, predator 0's move random:
+``testing.play.team_joint_actions``): the teammate model's KL and top hit, the world model's total variation and
 floored KL, and the capture head's error.
 
 The data is held fixed: what differs between the rows is how the models learn from it, not
@@ -29,13 +29,12 @@ import torch
 from omegaconf import OmegaConf
 
 from adhoc_torchrl.envs.registry import make_team
-from adhoc_torchrl.envs.torus import NUM_MOVES
 from adhoc_torchrl.experiment.schedule import team_options
 from adhoc_torchrl.experiment.truth import teammate_scores, world_scores
 from adhoc_torchrl.learning.config import LearnerConfig
 from adhoc_torchrl.learning.learner import OnlineLearner
 from adhoc_torchrl.machine import machine_line
-from adhoc_torchrl.testing.play import team_states
+from adhoc_torchrl.testing.play import team_joint_actions
 
 TEAM_DRAWS = 256
 WORLD_SAMPLES = 64  # the mse model is deterministic: one draw would do; the categorical one needs a few dozen
@@ -74,9 +73,7 @@ def replay(run: Path, base_changes: list[str], variants: list[str], after: list[
     team = make_team(config["team"]["name"], **team_options(OmegaConf.create(config)))
     episodes = episodes_of(state["agent"]["learner"]["transitions"].exclude("index"))
     generator = torch.Generator().manual_seed(0)
-    positions = team_states(team, size, generator, batch=starts, steps=12)  # [B, 5, 2]
-    joint = team(positions, size, generator).clone()
-    joint[:, 0] = torch.randint(0, NUM_MOVES, (positions.shape[0],), generator=generator)
+    positions, joint = team_joint_actions(team, size, generator, batch=starts, steps=12)  # [B, 5, 2], [B, 4]
     base = LearnerConfig(**config["learner"])
     for change in base_changes:
         base = variant(base, change)

@@ -43,7 +43,7 @@ from adhoc_torchrl.experiment.protocol import Experiment
 from adhoc_torchrl.learning.world_models import WorldModel
 from adhoc_torchrl.machine import machine_line
 from adhoc_torchrl.planning.simulators import PursuitSimulator, true_dynamics, true_teammates
-from adhoc_torchrl.testing.play import team_states
+from adhoc_torchrl.testing.play import team_joint_actions
 
 STAY = NUM_MOVES  # the prey's move index for standing still
 
@@ -63,9 +63,7 @@ def errors(experiment: Experiment) -> None:
     world, size = experiment.agent.planned_models().world, experiment.env.size
     team = experiment.env.current_team
     generator = torch.Generator().manual_seed(1)
-    positions = team_states(team, size, generator, batch=400, steps=12)  # [B, 5, 2]
-    joint = team(positions, size, generator).clone()
-    joint[:, 0] = torch.randint(0, NUM_MOVES, (positions.shape[0],), generator=generator)
+    positions, joint = team_joint_actions(team, size, generator, batch=400, steps=12)  # [B, 5, 2], [B, 4]
     batch = positions.shape[0]
     # every outcome, in draw order: the prey's move is the draw modulo its five moves
     outcomes = rules.transition_outcomes(positions, joint, size, prey_can_stay=True)[0][:, STAY :: NUM_MOVES + 1]

@@ -1,5 +1,6 @@
 """Play for the tests and benchmarks: episodes of a uniformly random ad hoc agent (data for
-the models), and the states a team visits (where its rule is put to the test)."""
+the models), the states a team visits (where its rule is put to the test) and steps from
+them (what a model of the step is scored on)."""
 from __future__ import annotations
 
 import torch
@@ -38,3 +39,14 @@ def team_states(team, size: int, generator: torch.Generator, batch: int = 300, s
         positions, _ = transition(positions, team(positions, size, generator), size, generator)
         seen.append(positions)
     return torch.cat(seen)
+
+
+def team_joint_actions(team, size: int, generator: torch.Generator, batch: int = 300,
+                       steps: int = 12) -> tuple[torch.Tensor, torch.Tensor]:
+    """``team_states`` and a joint action on each ([B, 5, 2], [B, 4]): the team's moves, with
+    predator 0's drawn uniformly, as the ad hoc agent's are in training. Where a model of
+    the step is scored against the rules, these are the steps it is asked about."""
+    positions = team_states(team, size, generator, batch=batch, steps=steps)
+    joint = team(positions, size, generator).clone()
+    joint[:, 0] = torch.randint(0, NUM_MOVES, (positions.shape[0],), generator=generator)
+    return positions, joint
