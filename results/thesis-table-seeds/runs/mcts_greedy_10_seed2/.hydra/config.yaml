@@ -38,6 +38,7 @@ learner:
   teammate_inputs: thesis
   hidden: 128
   lr: 0.001
+  lr_decay: 0
   batch_size: 64
   epochs: 1
   data: buffer
