@@ -14,7 +14,7 @@ def write_run(root, name, seed=0, means=(40.0, 20.0), episodes=20, agent="dqn", 
     config["seed"] = seed
     for dotted, value in changes.items():
         section, key = dotted.split(".")
-        config[section][key] = value
+        config.setdefault(section, {})[key] = value
     evaluations = [
         {"after_episodes": after, "mean": mean, "low": mean - 2, "high": mean + 2, "capped": 1, "episodes": episodes,
          "confidence": 0.9}
@@ -83,3 +83,15 @@ def test_every_agent_has_its_place_and_a_colour_of_its_own():
 
     assert sorted(AGENT_ORDER) == sorted(AGENTS)
     assert set(COLOURS) == set(AGENT_ORDER) and len(set(COLOURS.values())) == len(COLOURS)
+
+
+def test_a_run_from_before_a_setting_existed_counts_as_its_default(tmp_path):
+    write_run(tmp_path, "old", seed=0, means=(40.0, 20.0))  # no learner.lr_decay: it ran before the setting
+    write_run(tmp_path, "new", seed=1, means=(44.0, 24.0), **{"learner.lr_decay": 0})  # the default, spelt out
+    write_run(tmp_path, "other", seed=2, means=(30.0, 10.0), **{"learner.lr_decay": 50})
+    assert report([str(tmp_path)]) == 0
+    body = [line for line in (tmp_path / "report.md").read_text().split("## Across seeds")[0].splitlines()
+            if line.startswith("| greedy")]
+    assert len(body) == 2
+    assert any("learner.lr_decay=0" in line and "42.0 ± 2.8 (n = 2 seeds" in line for line in body)
+    assert any("learner.lr_decay=50" in line and "30.0 [28.0, 32.0]" in line for line in body)

@@ -31,6 +31,8 @@ from pathlib import Path
 
 from adhoc_torchrl.experiment import figures, statistics
 from adhoc_torchrl.experiment.checkpoint import flat_config
+from adhoc_torchrl.experiment.config import schema
+from adhoc_torchrl.settings import declared
 
 AGENT_ORDER = ["mcts", "mcts_plus", "mcts_true_team", "mcts_library", "plastic", "plastic_nn", "dqn", "handcoded", "random"]
 COLOURS = {"mcts": "#1f77b4", "mcts_plus": "#aec7e8", "mcts_true_team": "#17becf", "mcts_library": "#9467bd",
@@ -84,6 +86,19 @@ def _read(path: Path) -> list[dict]:
         raise ValueError(f"not a results file of this project ({type(error).__name__}: {error})") from None
 
 
+def setting_defaults(agent: str, team: str) -> dict:
+    """Every setting's default for ``agent`` with ``team``, by its key: a new setting's
+    default keeps what runs did before it, so a run that lacks the key ran with it."""
+    sections = {"agent": f"agent={agent}", "team": f"team={team}"}
+    defaults = {}
+    for section, prefix, cls in schema():
+        if sections.get(prefix.rstrip("."), section) != section:
+            continue  # another agent's or team's settings
+        for f in declared(cls):
+            defaults[prefix + f.name] = f.default_factory() if callable(f.default_factory) else f.default
+    return defaults
+
+
 def collect(root: Path) -> list[dict]:
     """One row per (run, checkpoint), each with its ``variant`` (the settings that set its
     group apart within its agent, team and world; "" where there is one group), sorted."""
@@ -98,12 +113,15 @@ def collect(root: Path) -> list[dict]:
     cells: dict[tuple, list[dict]] = {}
     for row in rows:
         cells.setdefault((row["agent"], row["team"], row["world"]), []).append(row)
-    for cell_rows in cells.values():
+    for (agent, team, _), cell_rows in cells.items():
+        keys = sorted({k for row in cell_rows for k in row["config"]})
+        defaults = setting_defaults(agent, team)
+        for row in cell_rows:  # a run from before a setting existed ran with its default
+            row["config"] = {k: row["config"].get(k, defaults.get(k)) for k in keys}
         configs = [row["config"] for row in cell_rows]
-        keys = sorted({k for c in configs for k in c})
-        differ = [k for k in keys if len({json.dumps(c.get(k), sort_keys=True) for c in configs}) > 1]
+        differ = [k for k in keys if len({json.dumps(c[k], sort_keys=True) for c in configs}) > 1]
         for row in cell_rows:
-            row["variant"] = " ".join(f"{k}={row['config'].get(k)}" for k in differ)
+            row["variant"] = " ".join(f"{k}={row['config'][k]}" for k in differ)
     rank = {name: i for i, name in enumerate(AGENT_ORDER)}
     rows.sort(key=lambda r: (r["team"], r["world"], rank.get(r["agent"], len(rank)), r["agent"], r["variant"],
                              r["after_episodes"], r["seed"]))
