@@ -4,7 +4,8 @@
 
 Reads every ``results.json`` below the directory. Runs are grouped by their whole
 config except ``seed`` (``results.json`` carries it; older runs are read from
-``.hydra/config.yaml``): the runs of one group are seeds of one experiment, and
+``.hydra/config.yaml``; a setting a run's config lacks, because the run predates it,
+counts as its default): the runs of one group are seeds of one experiment, and
 are aggregated (mean over seeds of each seed's mean, the standard deviation
 across seeds, the seed count). Where one (agent, team, world) holds groups whose
 configs differ in anything else, each is a row of its own, named by the keys
