@@ -37,8 +37,8 @@ def run_job(checkout: Path, job: str, overrides: str, run_dir: Path) -> float:
     """Wall seconds of ``train.py`` in ``checkout`` (its own package first on the path)."""
     command = [sys.executable, "train.py", *shlex.split(job), *shlex.split(overrides), f"hydra.run.dir={run_dir}"]
     began = time.perf_counter()
-    done = subprocess.run(command, cwd=checkout, env={**os.environ, "PYTHONPATH": str(checkout)},
-                          capture_output=True, text=True)
+    done = subprocess.run(command, cwd=checkout, env={**os.environ, "PYTHONPATH": str(checkout), "HYDRA_FULL_ERROR": "1"},
+                          capture_output=True, text=True)  # the full error: its last line names the cause
     seconds = time.perf_counter() - began
     if done.returncode != 0:
         raise SystemExit(f"error: {shlex.join(command)} in {checkout} failed: {done.stderr.strip().splitlines()[-1:]}")
