@@ -92,6 +92,11 @@ def declared(cls: type) -> list[Field]:
     return [f for f in fields(cls) if "accepts" in f.metadata]
 
 
+def default_of(setting: Field):
+    """A setting's default value (a fresh copy where it is a list)."""
+    return setting.default_factory() if callable(setting.default_factory) else setting.default
+
+
 def requirement(setting: Field) -> str:
     """What a setting takes, as its refusal says it: "must be an integer >= 1", "choose one of a, b"."""
     allowed = setting.metadata["allowed"]

@@ -5,7 +5,7 @@
 from __future__ import annotations
 
 from adhoc_torchrl.experiment.config import compose_config, group_options, schema
-from adhoc_torchrl.settings import declared
+from adhoc_torchrl.settings import declared, default_of
 
 INTRO = """Every setting of a run, with its default, the values it takes and what it does, written from the
 settings dataclasses (`python -m adhoc_torchrl.experiment.config_doc > docs/configuration.md`). Set one
@@ -42,8 +42,7 @@ def page() -> str:
             lines += [f"| `{group}` | `{chosen[group]}` | {', '.join(group_options(group))} | "
                       f"{cell(meaning)} |" for group, meaning in GROUPS.items()]
         for f in declared(cls):
-            default = f.default_factory() if callable(f.default_factory) else f.default
-            lines.append(f"| `{prefix}{f.name}` | `{shown(default)}` | {cell(f.metadata['allowed'])} | {cell(f.metadata['doc'])} |")
+            lines.append(f"| `{prefix}{f.name}` | `{shown(default_of(f))}` | {cell(f.metadata['allowed'])} | {cell(f.metadata['doc'])} |")
         lines += [RESUME] if section == "run" else []
     return "\n".join(lines) + "\n"
 

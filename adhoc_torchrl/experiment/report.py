@@ -33,7 +33,7 @@ from pathlib import Path
 from adhoc_torchrl.experiment import figures, statistics
 from adhoc_torchrl.experiment.checkpoint import flat_config
 from adhoc_torchrl.experiment.config import schema
-from adhoc_torchrl.settings import declared
+from adhoc_torchrl.settings import declared, default_of
 
 AGENT_ORDER = ["mcts", "mcts_plus", "mcts_true_team", "mcts_library", "plastic", "plastic_nn", "dqn", "handcoded", "random"]
 COLOURS = {"mcts": "#1f77b4", "mcts_plus": "#aec7e8", "mcts_true_team": "#17becf", "mcts_library": "#9467bd",
@@ -96,7 +96,7 @@ def setting_defaults(agent: str, team: str) -> dict:
         if sections.get(prefix.rstrip("."), section) != section:
             continue  # another agent's or team's settings
         for f in declared(cls):
-            defaults[prefix + f.name] = f.default_factory() if callable(f.default_factory) else f.default
+            defaults[prefix + f.name] = default_of(f)
     return defaults
 
 
