@@ -233,6 +233,8 @@ class Experiment:
             self.resume(checkpoint)
             if self.complete():
                 return self.results()
+            if announce:
+                announce(f"resuming from its checkpoint after training episode {self.episode} of {self.episodes}")
         if self.cfg.logger.tensorboard:
             # a resumed run hides whatever the interrupted one logged after its checkpoint
             self.logger = ResumableTensorboardLogger(self.run_dir, purge_step=self.episode + 1 if resumed else 0)
