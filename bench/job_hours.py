@@ -1,0 +1,80 @@
+"""How long each job of a sweep took, from its run directories: the figures to plan a table by.
+
+A run's job time is read from its ``train.log``: each start of the run (a ``run directory:``
+line) opens a part that lasts to the part's last line, and the parts are summed, so a run
+resumed over several sessions counts only the time it ran. The part of a session after a
+run's last line (an interrupted evaluation writes none) is not counted, so a run
+interrupted part-way reads low: the job hours are a lower bound. The evaluations' hours are
+exact: each evaluation's ``seconds`` in ``results.json`` sum its own parts across resumes.
+Both are wall time: jobs that shared the cores with others read as long as they took, not
+as they would alone.
+
+Prints one row per agent, team and world (runs, the median and range of job hours, the
+median hours of the evaluations) and the totals; with ``--sessions`` the wall time of the
+``reproduce*.json`` files given (each a command's sessions, as ``adhoc-reproduce`` keeps them).
+
+    PYTHONPATH=. python bench/job_hours.py results/thesis-table-seeds/runs --sessions results/thesis-table-seeds/reproduce-*.json
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import statistics
+from collections import defaultdict
+from datetime import datetime
+from pathlib import Path
+
+LINE = re.compile(r"\[(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d),\d+\] (.*)")
+START = "run directory: "
+
+
+def job_seconds(log: Path) -> float:
+    """The seconds a run ran by its log: from each ``run directory:`` line to the last line before the next start."""
+    total, began, last = 0.0, None, None
+    for line in log.read_text().splitlines():
+        found = LINE.match(line)
+        if not found:
+            continue
+        when, message = datetime.strptime(found.group(1), "%Y-%m-%d %H:%M:%S"), found.group(2)
+        if message.startswith(START) or message.endswith("is complete: nothing to do"):
+            if began is not None:
+                total += (last - began).total_seconds()
+            began = when if message.startswith(START) else None
+        last = when
+    if began is not None:
+        total += (last - began).total_seconds()
+    return total
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("runs", type=Path, help="a directory of run directories (a sweep, or a published runs/)")
+    parser.add_argument("--sessions", type=Path, nargs="*", default=[], help="reproduce.json files: their wall time")
+    args = parser.parse_args()
+    cells: dict[tuple, list[tuple[float, float]]] = defaultdict(list)
+    for results_path in sorted(args.runs.glob("*/results.json")):
+        results = json.loads(results_path.read_text())
+        log = results_path.with_name("train.log")
+        if not log.exists():
+            continue
+        evaluations = sum(e.get("seconds", 0.0) for e in results["evaluations"])
+        cells[(results["agent"], results["team"], results["world"])].append((job_seconds(log), evaluations))
+    print(f"{'agent':16s} {'team':7s} {'N':>3s} {'runs':>4s} {'job h':>6s} {'range':>11s} {'evaluations h':>13s}")
+    total = evaluated = 0.0
+    for (agent, team, world), jobs in sorted(cells.items(), key=lambda c: (c[0][2], c[0][0], c[0][1])):
+        hours = [max(seconds, evaluations) / 3600 for seconds, evaluations in jobs]
+        total += 3600 * sum(hours)
+        evaluated += sum(e for _, e in jobs)
+        print(f"{agent:16s} {team:7s} {world:3d} {len(jobs):4d} {statistics.median(hours):6.2f} "
+              f"{min(hours):5.2f}-{max(hours):<5.2f} {statistics.median(e / 3600 for _, e in jobs):13.2f}")
+    print(f"all {sum(len(j) for j in cells.values())} runs: at least {total / 3600:.1f} job hours, "
+          f"{evaluated / 3600:.1f} of them evaluating")
+    if args.sessions:
+        wall = [sum(s["seconds"] for s in json.loads(p.read_text())["sessions"]) for p in args.sessions]
+        print(f"wall time of {len(wall)} command(s): {sum(wall) / 3600:.1f} h "
+              f"({', '.join(f'{p.name} {w / 3600:.1f}' for p, w in zip(args.sessions, wall))})")
+
+
+if __name__ == "__main__":
+    main()
