@@ -92,11 +92,24 @@ def test_a_later_carry_keeps_what_it_need_not_change_and_loses_nothing(tmp_path,
     assert not (out / "in-progress" / "a_seed1").exists()  # completed: no longer in progress
     assert (out / "in-progress" / "b_seed0" / "checkpoint.pt").read_bytes() == b"b_seed0"  # not in runs: kept
 
+    # a second sweep, run beside the first in a directory of its own, carried to the same place
+    make_run(tmp_path / "beside", "c_seed0", complete=True, results='{"seed": 0, "beside": true}')
+    make_run(tmp_path / "beside", "c_seed1", complete=False)
+    (tmp_path / "beside" / "reproduce.json").write_text('{"sessions": ["beside"]}')
+    (runs / "reproduce.json").write_text('{"sessions": ["first"]}')
+    assert main([str(runs), str(out)]) == 0 and main([str(tmp_path / "beside"), str(out), "--in-progress", "beside"]) == 0
+    assert sorted(p.name for p in (out / "runs").iterdir()) == ["a_seed0", "a_seed1", "c_seed0"]
+    assert tree(out / "beside") == {"reproduce.json", *(f"c_seed1/{f}" for f in ("results.json", "progress.json",
+                                    "train.log", ".hydra/config.yaml", "checkpoint.pt", "tensorboard/events"))}
+    assert json.loads((out / "in-progress" / "reproduce.json").read_text()) == {"sessions": ["first"]}
+
 
 @pytest.mark.parametrize("args, message", [
     (["missing", "out"], "error: missing is not a directory: give the sweep directory (adhoc-reproduce's --runs)"),
     (["empty", "out"], "error: empty holds no run (no directory with a progress.json)"),
     (["runs", "runs"], "error: out=runs is the sweep directory itself: give another directory"),
+    (["runs", "out", "--in-progress", "runs"], "error: --in-progress=runs is invalid: must be a folder name other"),
+    (["runs", "out", "--in-progress", "a/b"], "error: --in-progress=a/b is invalid"),
 ])
 def test_a_bad_directory_is_refused_in_one_line_and_writes_nothing(args, message, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)

@@ -10,7 +10,8 @@ RUNS OUT`` reads every run directory of the sweep directory RUNS and writes
 - ``OUT/in-progress/<run>/`` for each unfinished run with a checkpoint: the same files as it
   has them, with ``checkpoint.pt``, the snapshot of an evaluation under way
   (``evaluation.pt``) and its TensorBoard events; and ``OUT/in-progress/reproduce.json``, the
-  table's sessions so far.
+  table's sessions so far. ``--in-progress NAME`` names that folder otherwise, for two
+  sweeps run side by side in sweep directories of their own and carried to the same OUT.
 
 A complete run already in ``OUT/runs/`` with the same ``results.json`` is left as it is. A run
 that completed since the last carry leaves ``in-progress/``; runs that RUNS does not
@@ -96,12 +97,12 @@ def where(progress: dict) -> str:
     return f"episode {progress['episode']} of {progress['episodes']}, evaluated after {evaluated}{during}"
 
 
-def carry(runs: Path, out: Path) -> Carried:
-    """Copy ``runs``'s complete runs to ``out/runs`` and its unfinished ones to ``out/in-progress``."""
+def carry(runs: Path, out: Path, in_progress: str = UNFINISHED) -> Carried:
+    """Copy ``runs``'s complete runs to ``out/runs`` and its unfinished ones to ``out/<in_progress>``."""
     carried = Carried()
     for run_dir in run_directories(runs):
         progress = json.loads((run_dir / PROGRESS).read_text())
-        complete_target, unfinished_target = out / COMPLETE / run_dir.name, out / UNFINISHED / run_dir.name
+        complete_target, unfinished_target = out / COMPLETE / run_dir.name, out / in_progress / run_dir.name
         if progress["complete"] and (run_dir / RESULTS).is_file():
             if same_results(run_dir, complete_target):
                 carried.unchanged.append(run_dir.name)
@@ -115,8 +116,8 @@ def carry(runs: Path, out: Path) -> Carried:
         else:
             carried.nothing.append(run_dir.name)
     if (runs / SESSIONS).is_file():
-        (out / UNFINISHED).mkdir(parents=True, exist_ok=True)
-        shutil.copy2(runs / SESSIONS, out / UNFINISHED / SESSIONS)
+        (out / in_progress).mkdir(parents=True, exist_ok=True)
+        shutil.copy2(runs / SESSIONS, out / in_progress / SESSIONS)
     return carried
 
 
@@ -124,6 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m adhoc_torchrl.experiment.carry", description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", type=Path, help="the sweep directory (adhoc-reproduce's --runs)")
     parser.add_argument("out", type=Path, help="where the carried runs go (runs/ and in-progress/ under it)")
+    parser.add_argument("--in-progress", default=UNFINISHED, metavar="NAME",
+                        help=f"the folder under OUT for the unfinished runs (default {UNFINISHED})")
     args = parser.parse_args(argv)
     if not args.runs.is_dir():
         print(f"error: {args.runs} is not a directory: give the sweep directory (adhoc-reproduce's --runs)",
@@ -136,7 +139,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.out.resolve() == args.runs.resolve():
         print(f"error: out={args.out} is the sweep directory itself: give another directory", file=sys.stderr)
         return 2
-    print(carry(args.runs, args.out).line())
+    if args.in_progress in (COMPLETE, "", ".", "..") or "/" in args.in_progress:
+        print(f"error: --in-progress={args.in_progress} is invalid: must be a folder name other than {COMPLETE}",
+              file=sys.stderr)
+        return 2
+    print(carry(args.runs, args.out, args.in_progress).line())
     return 0
 
 
