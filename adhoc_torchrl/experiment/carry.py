@@ -31,10 +31,10 @@ from pathlib import Path
 
 from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, RESULTS
 from adhoc_torchrl.experiment.protocol import PROGRESS, UNFINISHED_EVALUATION
+from adhoc_torchrl.experiment.reproduce import SESSIONS
 
 COMPLETE_FILES = (RESULTS, PROGRESS, "train.log", ".hydra")
 UNFINISHED_FILES = (*COMPLETE_FILES, CHECKPOINT, UNFINISHED_EVALUATION, "tensorboard")
-SESSIONS = "reproduce.json"
 COMPLETE, UNFINISHED = "runs", "in-progress"
 
 

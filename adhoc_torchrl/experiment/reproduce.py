@@ -177,12 +177,15 @@ def sweep_arguments(args: argparse.Namespace, sweep: Sweep) -> list[str]:
         f"train.evaluate_after=[{','.join(map(str, checkpoints))}]"]
 
 
+SESSIONS = "reproduce.json"
+
+
 class Sessions:
     """The wall time of every session this table ran in (``<runs>/reproduce.json``),
     kept up to date while it runs, so that a session that is killed still counts."""
 
     def __init__(self, runs: Path, command: str):
-        self.path = runs / "reproduce.json"
+        self.path = runs / SESSIONS
         self.state = json.loads(self.path.read_text()) if self.path.exists() else {"command": command, "sessions": []}
         self.state["sessions"].append({"started": datetime.now(timezone.utc).isoformat(timespec="seconds"), "seconds": 0.0})
         self.began = time.monotonic()
