@@ -29,8 +29,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, RESULTS
-from adhoc_torchrl.experiment.protocol import PROGRESS, UNFINISHED_EVALUATION
+from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, PROGRESS, RESULTS, UNFINISHED_EVALUATION
 from adhoc_torchrl.experiment.reproduce import SESSIONS
 
 COMPLETE_FILES = (RESULTS, PROGRESS, "train.log", ".hydra")

@@ -23,6 +23,8 @@ from adhoc_torchrl.experiment.schedule import schedule
 
 CHECKPOINT = "checkpoint.pt"
 RESULTS = "results.json"  # the run's scores and resolved config, rewritten at every evaluation
+PROGRESS = "progress.json"  # how far the run is, rewritten at every checkpoint
+UNFINISHED_EVALUATION = "evaluation.pt"  # an evaluation part-way, kept every protocol.SNAPSHOT_SECONDS
 RUN_FORMAT = "adhoc_torchrl.run"
 
 

@@ -24,7 +24,7 @@ from adhoc_torchrl.agents.base import Agent, PlannedModels
 from adhoc_torchrl.agents.registry import make_agent
 from adhoc_torchrl.envs.adhoc_env import AdHocEnv
 from adhoc_torchrl.experiment.checkpoint import (
-    CHECKPOINT, RESULTS, RUN_FORMAT, evaluated, flat_config, load_run_checkpoint, raise_pending, reraise_interrupt, save_atomic, sigterm_as_interrupt,
+    CHECKPOINT, PROGRESS, RESULTS, RUN_FORMAT, UNFINISHED_EVALUATION, evaluated, flat_config, load_run_checkpoint, raise_pending, reraise_interrupt, save_atomic, sigterm_as_interrupt,
     write_json_atomic,
 )
 from adhoc_torchrl.experiment.evaluation import Score, Unfinished, evaluation_start_states, play_episodes, summarize
@@ -48,8 +48,6 @@ def make_env(cfg: DictConfig, batch_size: int) -> AdHocEnv:
     )
 
 
-PROGRESS = "progress.json"  # how far the run is, rewritten at every checkpoint
-UNFINISHED_EVALUATION = "evaluation.pt"  # an evaluation part-way, kept every SNAPSHOT_SECONDS
 SNAPSHOT_SECONDS = 60.0
 PROGRESS_SECONDS = 10.0  # how often an evaluation under way updates progress.json
 

@@ -51,7 +51,7 @@ from pathlib import Path
 from typing import Callable
 
 from adhoc_torchrl.cli import preflight
-from adhoc_torchrl.experiment.checkpoint import CheckpointError, Terminated, sigterm_as_interrupt
+from adhoc_torchrl.experiment.checkpoint import PROGRESS, CheckpointError, Terminated, sigterm_as_interrupt
 from adhoc_torchrl.experiment.config import ConfigError, compose_config, group_options, override_key
 from adhoc_torchrl.machine import available_cores, machine_record
 
@@ -90,7 +90,7 @@ class Job:
     def progress(self, runs: Path) -> dict | None:
         run_dir = self.directory(runs)
         try:
-            return json.loads((run_dir / "progress.json").read_text()) if run_dir else None
+            return json.loads((run_dir / PROGRESS).read_text()) if run_dir else None
         except (OSError, ValueError):  # not written yet, or being replaced
             return None
 
