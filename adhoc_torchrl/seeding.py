@@ -25,6 +25,7 @@ STREAMS: dict[str, int | None] = {
     "dqn": 41,  # DQN's initial weights and epsilon-greedy draws (TorchRL's modules draw from the global RNG)
     "library": 43,  # the library agent's spawned teammate models: their batch order
     "truth": 47,  # the models-against-the-truth metric: its subsample, team draws and model samples
+    "learner_value": 53,  # the planner's learned leaf value (planner.value_weight): its initial weights and batch order
 }
 
 

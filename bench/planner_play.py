@@ -11,7 +11,10 @@ same start states, 100 by default) with the same agent:
   table's runs), so both planners search over the same trained models. A run's last
   checkpoint holds the planner's random state as the run's own evaluation left it, so
   the thesis row is another draw of that evaluation, not the run's number (on one
-  ``mcts`` checkpoint at 10x10: 26.04 here against the run's 25.54).
+  ``mcts`` checkpoint at 10x10: 26.04 here against the run's 25.54). A setting with
+  a learned leaf value (``planner.value_weight`` > 0, as ``planner=lean``) on a run
+  that learned none learns it first from the run's own episodes in its buffer,
+  one after another, as the run would have learned it beside its models.
 
 Printed per planner: mean steps to capture with its 90% t-interval, capped
 episodes, simulated steps per decision (every state the search steps, its
@@ -41,6 +44,7 @@ from adhoc_torchrl.experiment.config import compose_config
 from adhoc_torchrl.experiment.evaluation import summarize
 from adhoc_torchrl.experiment.checkpoint import CHECKPOINT
 from adhoc_torchrl.experiment.protocol import Experiment
+from adhoc_torchrl.learning.value import episodes_of
 from adhoc_torchrl.machine import machine_line, torch_threads
 from adhoc_torchrl.planning.simulators import Counted
 
@@ -69,7 +73,7 @@ def play(overrides: list[str], state: dict | None, timed_batches: list[int], rep
         experiment = Experiment(cfg, Path(run_dir), progress=False)
         after = 0
         if state is not None:
-            experiment.agent.load_state_dict(state["agent"])
+            experiment.agent.load_state_dict(with_value(experiment.agent, state["agent"], cfg.learner.capacity))
             after = int(state["episode"])
         policy = experiment.agent.policy
         counted = policy.simulator = Counted(policy.simulator)
@@ -78,6 +82,23 @@ def play(overrides: list[str], state: dict | None, timed_batches: list[int], rep
         batches = sorted({min(b, experiment.starts.shape[0]) for b in timed_batches})
         decision = {b: decision_seconds(policy, experiment.starts, b, repeats) for b in batches}
     return {**record, "per_decision": simulated / max(sum(record["steps"]), 1), "decision": decision}
+
+
+def with_value(agent, saved: dict, capacity: int) -> dict:
+    """``saved`` (an agent's state) with the leaf value an agent of ``planner.value_weight`` > 0
+    learns: where its run did not learn one, learned here from the run's own episodes,
+    one after another as a run learns it (its stream is its own, so it is the value
+    that run would have learned beside its models)."""
+    value = getattr(agent, "value", None)
+    if value is None or "value" in saved:
+        return saved
+    transitions = saved["learner"]["transitions"]
+    if transitions.shape[0] >= capacity:
+        raise SystemExit(f"the run's buffer is full ({transitions.shape[0]} transitions, learner.capacity={capacity}): "
+                         "its first episodes are gone, so its value cannot be learned here")
+    for episode in episodes_of(transitions):
+        value.learn(episode)
+    return {**saved, "value": value.state_dict()}
 
 
 def trained_agents(

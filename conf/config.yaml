@@ -40,7 +40,7 @@ hydra:
                 in one tree per state, team rollouts: a tenth of the simulated steps)
 
       Main settings (docs/configuration.md lists them all; python train.py --cfg job prints a run's):
-        planner.playouts, planner.depth, planner.c, planner.rollout=random|team, planner.precision=auto|bf16|fp32
+        planner.playouts, planner.depth, planner.c, planner.rollout=random|team, planner.value_weight, planner.precision=auto|bf16|fp32
         learner.world_model=mse|categorical, learner.epochs, learner.data=buffer|episode
         train.epsilon, train.evaluate_after=[1,50,200], train.team_schedule=[[greedy,200],[aware,200]]
         eval.episodes, seed, device=cpu|cuda, threads=auto|N

@@ -155,6 +155,13 @@ def test_mcts_never_reads_the_true_rules_or_team(guard, tmp_path, agent, world_m
     assert guard.outside["transition_outcomes"] == 2 and all("truth" in e for e in results["evaluations"])
 
 
+def test_mcts_with_a_learned_leaf_value_never_reads_the_true_rules_or_team(guard, tmp_path):
+    # its playouts end in the value it learned from its own episodes
+    results = play(tmp_path, "agent=mcts", "planner.value_weight=1")
+    assert not guard.inside, dict(guard.inside)
+    assert results["trained_episodes"] == 2 and guard.searches > 0 and guard.outside["transition"] > 0
+
+
 def test_the_library_agent_never_reads_the_true_rules_or_team(guard, tmp_path):
     # its belief and spawns read the observed actions only, also across a team switch
     results = play(tmp_path, "agent=mcts_library", "train.team_schedule=[[greedy,1],[aware,1]]")

@@ -6,7 +6,7 @@ from adhoc_torchrl.testing.tabular_mdps import BACK, FORWARD, SAFE, gamble, race
 from adhoc_torchrl.testing.sequential_uct import Node, sequential_uct
 
 from adhoc_torchrl.planning.action_selection import uct_select
-from adhoc_torchrl.planning.search import uct_search
+from adhoc_torchrl.planning.search import rollout, uct_search
 from adhoc_torchrl.planning.types import SearchConfig
 from adhoc_torchrl.planning.simulators import plastic_simulator
 from adhoc_torchrl.envs.teams import greedy
@@ -191,3 +191,47 @@ def test_rollout_policy_replaces_random_rollouts():
     result = uct_search(race(), torch.zeros(1, 1, dtype=torch.long), SearchConfig(playouts=2, depth=10),
                         torch.Generator().manual_seed(0), rollout_policy=forward)
     assert result.values.tolist() == [[-3.0, -2.0]] and result.action.tolist() == [FORWARD]
+
+
+
+def _forward(states, generator):
+    return torch.full((states.shape[0],), FORWARD)
+
+
+def _forward_return(mdp, asked: list):
+    """A leaf value that returns what a forward rollout from the leaf would, and notes the steps it is asked for."""
+    def value(states, steps):
+        asked.append(steps)
+        return rollout(mdp, states.reshape(states.shape[0], -1), steps, states.shape[1:], _gen(1), _forward)
+    return value
+
+
+@pytest.mark.parametrize("weight", [0.3, 1.0])
+def test_leaf_value_mixes_with_or_takes_the_place_of_the_rollout(weight):
+    # On the deterministic race a leaf value that returns the forward rollout's return
+    # gives exactly the search with that rollout policy, mixed with those rollouts or
+    # alone: it is asked where each rollout would start, for the steps it would take.
+    config = SearchConfig(playouts=60, depth=4, c=2.0, width=2)
+    rolled = uct_search(race(), _roots(3), config, _gen(5), rollout_policy=_forward)
+    valued = uct_search(race(), _roots(3), config, _gen(5), rollout_policy=_forward,
+                        leaf_value=_forward_return(race(), []), value_weight=weight)
+    assert torch.equal(rolled.visits, valued.visits) and torch.equal(rolled.values, valued.values)
+
+
+@pytest.mark.parametrize("mdp", [race(), race(slip=0.3), gamble()], ids=["chain", "slippery", "gamble"])
+def test_leaf_value_is_asked_for_the_steps_left_and_never_past_the_end(mdp):
+    config = SearchConfig(playouts=60, depth=4, c=2.0, width=2)
+    asked = []
+    uct_search(mdp, _roots(3), config, _gen(5), leaf_value=_forward_return(mdp, asked))
+    steps = torch.cat(asked)
+    assert steps.numel() > 0 and int(steps.min()) >= 1 and int(steps.max()) <= config.depth - 1
+
+
+def test_a_mixed_leaf_scores_half_the_rollout_and_half_the_value():
+    # Race to cell 3 from cell 0, one playout per root action, forward rollouts: back
+    # returns -3 and forward -2 (as above); a value of 0 everywhere past the tree leaves
+    # the tree's step and half of each rollout's return: -1 - 2/2 and -1 - 1/2.
+    zero = lambda states, steps: torch.zeros(states.shape[0])  # noqa: E731
+    result = uct_search(race(), _roots(1), SearchConfig(playouts=2, depth=10), _gen(0), rollout_policy=_forward,
+                        leaf_value=zero, value_weight=0.5)
+    assert result.values.tolist() == [[-2.0, -1.5]]

@@ -21,6 +21,7 @@ from adhoc_torchrl.learning.learner import OnlineLearner, initial_models
 from adhoc_torchrl.learning.library import TeammateLibrary
 from adhoc_torchrl.learning.metrics import teammate_metrics
 from adhoc_torchrl.learning.precision import planner_models, resolved_precision
+from adhoc_torchrl.learning.value import ValueLearner
 from adhoc_torchrl.planning.policy import MCTSPolicy
 from adhoc_torchrl.planning.simulators import (
     TrueTeam, learned_simulator, plastic_nn_simulator, plastic_simulator, team_rollout,
@@ -37,10 +38,11 @@ class LearningAgent(AdHocAgent):
     learns = True
 
     def __init__(self, policy: TensorDictModuleBase, generator: torch.Generator, learner: OnlineLearner, epsilon: float,
-                 planned: PlannedModels):
+                 planned: PlannedModels, value: ValueLearner | None = None):
         super().__init__(policy, generator, epsilon)
         self.learner = learner
         self.planned = planned
+        self.value = value  # the planner's leaf value (planner.value_weight > 0), learned beside the models
 
     def planned_models(self) -> PlannedModels:
         return self.planned
@@ -55,14 +57,23 @@ class LearningAgent(AdHocAgent):
         return self.learner.evaluate(episode)
 
     def update(self, episode: TensorDictBase) -> dict[str, float]:
-        return self.learner.learn(episode)
+        return {**self.learner.learn(episode), **self.learn_value(episode)}
+
+    def learn_value(self, episode: TensorDictBase) -> dict[str, float]:
+        return {} if self.value is None else self.value.learn(episode)
 
     def state_dict(self) -> dict[str, Any]:
-        return {**super().state_dict(), "learner": self.learner.state_dict()}
+        value = {} if self.value is None else {"value": self.value.state_dict()}
+        return {**super().state_dict(), "learner": self.learner.state_dict(), **value}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
+        if self.value is not None and "value" not in state:
+            raise ValueError("the saved agent learned no value (its run had planner.value_weight=0): "
+                             "a planner.value_weight > 0 cannot go on from it")
         super().load_state_dict(state)
         self.learner.load_state_dict(state["learner"])
+        if self.value is not None:
+            self.value.load_state_dict(state["value"])
 
 
 class LibraryAgent(LearningAgent):
@@ -70,8 +81,9 @@ class LibraryAgent(LearningAgent):
     model; after each training episode the library updates its belief and assigns the
     episode (``TeammateLibrary.observe``), and the world model learns from it."""
 
-    def __init__(self, policy, generator, learner: OnlineLearner, library: TeammateLibrary, epsilon: float, world):
-        super().__init__(policy, generator, learner, epsilon, PlannedModels(world=world))
+    def __init__(self, policy, generator, learner: OnlineLearner, library: TeammateLibrary, epsilon: float, world,
+                 value: ValueLearner | None = None):
+        super().__init__(policy, generator, learner, epsilon, PlannedModels(world=world), value)
         self.library = library
 
     def planned_models(self) -> PlannedModels:
@@ -83,7 +95,7 @@ class LibraryAgent(LearningAgent):
         return {**teammate_metrics(self.library.current.model, episode), **self.learner.evaluate(episode)}
 
     def update(self, episode: TensorDictBase) -> dict[str, float]:
-        return {**self.library.observe(episode), **self.learner.learn(episode)}
+        return {**self.library.observe(episode), **self.learner.learn(episode), **self.learn_value(episode)}
 
     def state_dict(self) -> dict[str, Any]:
         return {**super().state_dict(), "library": self.library.state_dict()}
@@ -93,10 +105,26 @@ class LibraryAgent(LearningAgent):
         self.library.load_state_dict(state["library"])
 
 
-def planner(cfg, simulator: Simulator, generator: torch.Generator, team_rollout: RolloutPolicy) -> MCTSPolicy:
+def planner(cfg, simulator: Simulator, generator: torch.Generator, team_rollout: RolloutPolicy,
+            value: ValueLearner | None = None) -> MCTSPolicy:
     """``MCTSPolicy`` with the ``planner`` settings, on the agent's stream; ``team_rollout``
-    is the team's way as the agent knows it, for ``planner.rollout=team``."""
-    return MCTSPolicy(simulator, PlannerConfig.from_section(cfg.planner, "planner"), team_rollout, generator=generator)
+    is the team's way as the agent knows it, for ``planner.rollout=team``; ``value`` the
+    learned leaf value of ``planner.value_weight``, where the agent learns one."""
+    config = PlannerConfig.from_section(cfg.planner, "planner")
+    if config.value_weight > 0 and value is None:
+        log.info(f"planner.value_weight={config.value_weight}: {cfg.agent.name} learns nothing, so its playouts roll "
+                 f"out only (planner.rollout={config.rollout})")
+    leaf_value = None if value is None else value.model.leaf_value
+    return MCTSPolicy(simulator, config, team_rollout, leaf_value=leaf_value, generator=generator)
+
+
+def leaf_value_learner(cfg, env: AdHocEnv) -> ValueLearner | None:
+    """The learned leaf value where ``planner.value_weight`` > 0 (horizon ``planner.depth``,
+    the learner's width, step size, batch and capacity), or None."""
+    if cfg.planner.value_weight == 0:
+        return None
+    return ValueLearner(env.size, int(cfg.learner.hidden), int(cfg.planner.depth), float(cfg.learner.lr),
+                        int(cfg.learner.batch_size), int(cfg.learner.capacity), int(cfg.seed), env.device)
 
 
 def networks_precision(cfg, env: AdHocEnv) -> str:
@@ -132,9 +160,10 @@ def _learning_planner(cfg, env: AdHocEnv, simulator_of, team: TeamPolicy | None 
         world, teammates = planner_models(precision, learner.world_model, learner.teammate_model)
     else:
         (world,), teammates = planner_models(precision, learner.world_model), TrueTeam(team, env.size)
-    policy = planner(cfg, simulator_of(world, teammates), generator, teammates.sample_as_team)
+    value = leaf_value_learner(cfg, env)
+    policy = planner(cfg, simulator_of(world, teammates), generator, teammates.sample_as_team, value)
     planned = PlannedModels(teammates if team is None else None, world if plans_with_world else None)
-    return LearningAgent(policy, generator, learner, float(cfg.train.epsilon), planned)
+    return LearningAgent(policy, generator, learner, float(cfg.train.epsilon), planned, value)
 
 
 def build_plastic_nn(cfg, env: AdHocEnv) -> LearningAgent:
@@ -164,5 +193,6 @@ def build_mcts_library(cfg, env: AdHocEnv) -> LibraryAgent:
         precision, stream(seed, "library"),
     )
     (world,) = planner_models(precision, learner.world_model)
-    policy = planner(cfg, learned_simulator(world, library), generator, library.sample_as_team)
-    return LibraryAgent(policy, generator, learner, library, float(cfg.train.epsilon), world)
+    value = leaf_value_learner(cfg, env)
+    policy = planner(cfg, learned_simulator(world, library), generator, library.sample_as_team, value)
+    return LibraryAgent(policy, generator, learner, library, float(cfg.train.epsilon), world, value)

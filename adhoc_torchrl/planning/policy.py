@@ -7,7 +7,7 @@ from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
 from adhoc_torchrl.planning.search import uct_search
-from adhoc_torchrl.planning.types import PlannerConfig, RolloutPolicy, Simulator
+from adhoc_torchrl.planning.types import LeafValue, PlannerConfig, RolloutPolicy, Simulator
 
 
 class MCTSPolicy(TensorDictModuleBase):
@@ -37,6 +37,7 @@ class MCTSPolicy(TensorDictModuleBase):
         simulator: Simulator,
         config: PlannerConfig = PlannerConfig(),
         team_rollout: RolloutPolicy | None = None,
+        leaf_value: LeafValue | None = None,
         seed: int | None = None,
         generator: torch.Generator | None = None,
         device: torch.device | str = "cpu",
@@ -49,6 +50,7 @@ class MCTSPolicy(TensorDictModuleBase):
         self.simulator = simulator
         self.config = config
         self.rollout_policy = team_rollout if config.rollout == "team" else None
+        self.leaf_value = leaf_value
         if generator is None:
             generator = torch.Generator(device=device)
             generator.manual_seed(seed if seed is not None else int(torch.empty((), dtype=torch.int64).random_()))
@@ -67,7 +69,8 @@ class MCTSPolicy(TensorDictModuleBase):
             terminated = terminated.reshape(positions.shape[0])
         trees = self.trees_for(positions.shape[0])
         result = uct_search(
-            self.simulator, positions, self.config, self.generator, terminated, trees, self.rollout_policy
+            self.simulator, positions, self.config, self.generator, terminated, trees, self.rollout_policy,
+            leaf_value=self.leaf_value, value_weight=self.config.value_weight,
         )
         tensordict.set(self.out_keys[0], result.action)
         tensordict.set("root_visits", result.visits.to(torch.float32))

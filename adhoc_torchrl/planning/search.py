@@ -26,7 +26,8 @@ The rules, shared with the sequential oracle in the tests:
   stops at that depth, and from where it ended (unless terminal) a rollout
   goes on to that depth, stopping at termination. Rollout actions are
   uniformly random (the thesis), or drawn from a ``rollout_policy``
-  ``(states, generator) -> actions``. (The horizon is fixed, rather than a
+  ``(states, generator) -> actions``; a ``leaf_value``, the expected return
+  of those steps, may be mixed in or take the rollout's place. (The horizon is fixed, rather than a
   fixed rollout length after the tree, so that every root action's mean is
   an estimate of the same ``depth``-step return: with -1 per step, a longer
   playout would otherwise look worse only for being longer.)
@@ -48,7 +49,7 @@ import torch
 
 from adhoc_torchrl.planning.action_selection import best_mean, uct_select
 from adhoc_torchrl.planning.tree import Tree
-from adhoc_torchrl.planning.types import RolloutPolicy, RootChoice, SearchConfig, SearchResult, SelectionRule, Simulator
+from adhoc_torchrl.planning.types import LeafValue, RolloutPolicy, RootChoice, SearchConfig, SearchResult, SelectionRule, Simulator
 
 
 @dataclass
@@ -189,6 +190,8 @@ def uct_search(
     rollout_policy: RolloutPolicy | None = None,
     select: SelectionRule = uct_select,
     choose: RootChoice = best_mean,
+    leaf_value: LeafValue | None = None,
+    value_weight: float = 1.0,
 ) -> SearchResult:
     """Search every root of ``roots`` ([B, ...], the simulator's state layout) with UCT.
 
@@ -197,6 +200,11 @@ def uct_search(
     ``config.playouts`` (root parallelism); at most one tree per playout.
     ``rollout_policy`` picks the rollout actions (default: uniformly random);
     ``select`` the action at a decision node, ``choose`` the action played.
+    ``leaf_value`` (optional) scores what lies past the tree: a playout's return is
+    its rewards in the tree plus ``value_weight`` times ``leaf_value(leaf,
+    steps_left)``, the expected return of the steps a rollout would have taken
+    from where the descent ended, plus ``1 - value_weight`` times that rollout's
+    return (AlphaGo's mixed leaf evaluation; with weight 1 no rollout is run).
 
     The search runs under ``torch.inference_mode`` (thousands of small ops, each
     cheaper without autograd's bookkeeping); the results are copied out of it, so
@@ -206,12 +214,14 @@ def uct_search(
         raise ValueError(f"trees={trees!r} is invalid: must be an integer >= 1")
     with torch.inference_mode():
         result = _search(
-            simulator, roots, config, generator, terminal, min(trees, config.playouts), rollout_policy, select, choose
+            simulator, roots, config, generator, terminal, min(trees, config.playouts), rollout_policy, select, choose,
+            leaf_value, value_weight,
         )
     return SearchResult(action=result.action.clone(), visits=result.visits.clone(), values=result.values.clone())
 
 
-def _search(simulator, roots, config, generator, terminal, trees, rollout_policy, select, choose) -> SearchResult:
+def _search(simulator, roots, config, generator, terminal, trees, rollout_policy, select, choose, leaf_value,
+            value_weight) -> SearchResult:
     """``uct_search``'s body, its arguments checked."""
     batch, state_shape = roots.shape[0], roots.shape[1:]
     if terminal is None:
@@ -228,7 +238,14 @@ def _search(simulator, roots, config, generator, terminal, trees, rollout_policy
     for p in range(most):
         rows = (budget > p).nonzero().squeeze(1)
         descent = descend(tree, simulator, rows, state_shape, config, generator, select)
-        returns = descent.prefix + rollout(simulator, descent.leaf, descent.left, state_shape, generator, rollout_policy)
+        returns = descent.prefix
+        if leaf_value is None or value_weight < 1:
+            rolled = rollout(simulator, descent.leaf, descent.left, state_shape, generator, rollout_policy)
+            returns += rolled if leaf_value is None else (1 - value_weight) * rolled
+        go_on = rows[descent.left[rows] > 0] if leaf_value is not None else rows[:0]  # playouts that go on past the tree
+        if go_on.numel():
+            value = leaf_value(descent.leaf[go_on].view(-1, *state_shape), descent.left[go_on]).to(torch.float64)
+            returns[go_on] += value_weight * value
         backup(tree, descent, returns)
 
     visits, value_sums = tree.summary()  # [B * trees, A]

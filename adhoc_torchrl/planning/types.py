@@ -32,6 +32,9 @@ class Simulator(Protocol):
 RolloutPolicy = Callable[["torch.Tensor", "torch.Generator | None"], "torch.Tensor"]
 """``(states[B, ...], generator) -> actions[B]``: the moves of a rollout."""
 
+LeafValue = Callable[["torch.Tensor"], "torch.Tensor"]
+"""``(states[B, ...]) -> values[B]``: the expected return from each (non-terminal) state on."""
+
 SelectionRule = Callable[["torch.Tensor", "torch.Tensor", float], "torch.Tensor"]
 """``(visits[M, A], value_sums[M, A], c) -> actions[M]``: the action taken at a decision node."""
 
@@ -59,6 +62,7 @@ class PlannerConfig(SearchConfig):
     moves, root parallelism, the precision of the learned networks it runs."""
 
     rollout: str = choice("random", ROLLOUTS, doc="random (the thesis) or team: predator 0 moves as the agent thinks the team would")
+    value_weight: float = number(0.0, 0, 1, doc="a playout's score past the tree: (1 - w) its rollout's return + w a value of the steps left to the depth, learned from the agent's own episodes; 0 rolls out only (the thesis), 1 uses the value alone; agents that learn no models (plastic) roll out")
     parallel_batch: int = integer(1024, minimum=1, doc="root parallelism: trees per state = parallel_batch // states searched")
     min_tree_playouts: int = integer(8, minimum=1, doc="root parallelism: no tree with fewer playouts than this")
     precision: str = choice("auto", PRECISIONS, doc="the learned networks in the search (mcts, mcts_true_team, plastic_nn, mcts_library): auto is bf16 where the device computes it natively, else fp32; training stays fp32")
