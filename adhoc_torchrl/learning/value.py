@@ -1,5 +1,5 @@
-"""A learned value of the next steps, for the planner's leaves in place of rollouts
-(``planner.value_weight``).
+"""A learned value of the next steps, for the planner's leaves, mixed with their rollouts
+or in their place (``planner.value_weight``).
 
 A rollout from a leaf with h steps left to the search's horizon is one noisy sample of
 the return of those h steps, and with learned models each of its steps is a model's
