@@ -12,9 +12,9 @@ same start states, 100 by default) with the same agent:
   checkpoint holds the planner's random state as the run's own evaluation left it, so
   the thesis row is another draw of that evaluation, not the run's number (on one
   ``mcts`` checkpoint at 10x10: 26.04 here against the run's 25.54). A setting with
-  a learned leaf value (``planner.value_weight`` > 0, as ``planner=lean``) on a run
-  that learned none learns it first from the run's own episodes in its buffer,
-  one after another, as the run would have learned it beside its models.
+  a learned leaf value (``planner.value_weight`` > 0) on a run that learned none
+  learns it first from the run's own episodes in its buffer, one after another, as a
+  run learns it.
 
 Printed per planner: mean steps to capture with its 90% t-interval, capped
 episodes, simulated steps per decision (every state the search steps, its
@@ -87,8 +87,7 @@ def play(overrides: list[str], state: dict | None, timed_batches: list[int], rep
 def with_value(agent, saved: dict, capacity: int) -> dict:
     """``saved`` (an agent's state) with the leaf value an agent of ``planner.value_weight`` > 0
     learns: where its run did not learn one, learned here from the run's own episodes,
-    one after another as a run learns it (its stream is its own, so it is the value
-    that run would have learned beside its models)."""
+    one after another as a run learns it, on its own stream."""
     value = getattr(agent, "value", None)
     if value is None or "value" in saved:
         return saved

@@ -193,7 +193,6 @@ def test_rollout_policy_replaces_random_rollouts():
     assert result.values.tolist() == [[-3.0, -2.0]] and result.action.tolist() == [FORWARD]
 
 
-
 def _forward(states, generator):
     return torch.full((states.shape[0],), FORWARD)
 

@@ -82,8 +82,8 @@ class ValueLearner:
         """Add one episode's transitions (``rollout_transitions`` layout), then one pass: -> ``loss/value``."""
         self.buffer.extend(steps_to_end(episode))
         total, batches = 0.0, 0
+        steps = torch.arange(1, self.model.horizon + 1, device=episode.device)  # [H]
         for batch in self.buffer:
-            steps = torch.arange(1, self.model.horizon + 1, device=batch.device)  # [H]
             target, known = value_targets(batch.get("to_go").unsqueeze(1), batch.get("captured").unsqueeze(1), steps)  # [B, H]
             error = (self.model(batch.get("positions")) - target) / self.model.horizon
             loss = (error.square() * known).sum() / known.sum().clamp(min=1)

@@ -25,8 +25,9 @@ class MCTSPolicy(TensorDictModuleBase):
     ``parallel_batch`` states at a time (simulator calls are far cheaper per
     state in big batches) while every tree keeps ``min_tree_playouts``
     playouts. Rollouts are uniformly random, or with ``config.rollout="team"``
-    drawn from ``team_rollout`` (the team's way as the agent knows it). A single env's decision is thus still one batched search;
-    ``bench/planner.py`` checks that its decisions agree with a one-tree
+    drawn from ``team_rollout`` (the team's way as the agent knows it), and with
+    ``config.value_weight`` > 0 mixed with or replaced by ``leaf_value``. A single
+    env's decision is thus still one batched search; ``bench/planner.py`` checks that its decisions agree with a one-tree
     search's as often as two one-tree searches agree. It draws from
     ``generator`` if given (an agent's stream), else from its own, seeded by
     ``seed``: same seed, same states, same actions.

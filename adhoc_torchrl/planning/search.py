@@ -242,10 +242,11 @@ def _search(simulator, roots, config, generator, terminal, trees, rollout_policy
         if leaf_value is None or value_weight < 1:
             rolled = rollout(simulator, descent.leaf, descent.left, state_shape, generator, rollout_policy)
             returns += rolled if leaf_value is None else (1 - value_weight) * rolled
-        go_on = rows[descent.left[rows] > 0] if leaf_value is not None else rows[:0]  # playouts that go on past the tree
-        if go_on.numel():
-            value = leaf_value(descent.leaf[go_on].view(-1, *state_shape), descent.left[go_on]).to(torch.float64)
-            returns[go_on] += value_weight * value
+        if leaf_value is not None:
+            go_on = rows[descent.left[rows] > 0]  # the playouts that go on past the tree
+            if go_on.numel():
+                value = leaf_value(descent.leaf[go_on].view(-1, *state_shape), descent.left[go_on]).to(torch.float64)
+                returns[go_on] += value_weight * value
         backup(tree, descent, returns)
 
     visits, value_sums = tree.summary()  # [B * trees, A]

@@ -32,8 +32,8 @@ class Simulator(Protocol):
 RolloutPolicy = Callable[["torch.Tensor", "torch.Generator | None"], "torch.Tensor"]
 """``(states[B, ...], generator) -> actions[B]``: the moves of a rollout."""
 
-LeafValue = Callable[["torch.Tensor"], "torch.Tensor"]
-"""``(states[B, ...]) -> values[B]``: the expected return from each (non-terminal) state on."""
+LeafValue = Callable[["torch.Tensor", "torch.Tensor"], "torch.Tensor"]
+"""``(states[B, ...], steps_left[B]) -> values[B]``: the expected return of the next ``steps_left`` steps from each state."""
 
 SelectionRule = Callable[["torch.Tensor", "torch.Tensor", float], "torch.Tensor"]
 """``(visits[M, A], value_sums[M, A], c) -> actions[M]``: the action taken at a decision node."""
