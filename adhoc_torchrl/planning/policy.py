@@ -6,8 +6,13 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
+from adhoc_torchrl.planning.action_selection import best_mean, best_of_most_visited, sequential_halving
 from adhoc_torchrl.planning.search import uct_search
 from adhoc_torchrl.planning.types import LeafValue, PlannerConfig, RolloutPolicy, Simulator
+
+
+ROOT_RULES = {"uct": (None, best_mean), "halving": (sequential_halving, best_of_most_visited)}
+"""``planner.root`` -> (the rule at the root, None for UCT as in the tree; the choice of the action played)."""
 
 
 class MCTSPolicy(TensorDictModuleBase):
@@ -26,7 +31,9 @@ class MCTSPolicy(TensorDictModuleBase):
     state in big batches) while every tree keeps ``min_tree_playouts``
     playouts. Rollouts are uniformly random, or with ``config.rollout="team"``
     drawn from ``team_rollout`` (the team's way as the agent knows it), and with
-    ``config.value_weight`` > 0 mixed with or replaced by ``leaf_value``. A single
+    ``config.value_weight`` > 0 mixed with or replaced by ``leaf_value``; the root's
+    actions are chosen by UCT or, with ``config.root="halving"``, by sequential
+    halving (``ROOT_RULES``). A single
     env's decision is thus still one batched search; ``bench/planner.py`` checks that its decisions agree with a one-tree
     search's as often as two one-tree searches agree. It draws from
     ``generator`` if given (an agent's stream), else from its own, seeded by
@@ -52,6 +59,7 @@ class MCTSPolicy(TensorDictModuleBase):
         self.config = config
         self.rollout_policy = team_rollout if config.rollout == "team" else None
         self.leaf_value = leaf_value
+        self.root_select, self.choose = ROOT_RULES[config.root]
         if generator is None:
             generator = torch.Generator(device=device)
             generator.manual_seed(seed if seed is not None else int(torch.empty((), dtype=torch.int64).random_()))
@@ -71,7 +79,8 @@ class MCTSPolicy(TensorDictModuleBase):
         trees = self.trees_for(positions.shape[0])
         result = uct_search(
             self.simulator, positions, self.config, self.generator, terminated, trees, self.rollout_policy,
-            leaf_value=self.leaf_value, value_weight=self.config.value_weight,
+            choose=self.choose, leaf_value=self.leaf_value, value_weight=self.config.value_weight,
+            root_select=self.root_select,
         )
         tensordict.set(self.out_keys[0], result.action)
         tensordict.set("root_visits", result.visits.to(torch.float32))

@@ -34,7 +34,8 @@ The rules, shared with the sequential oracle in the tests:
 - The return of a playout from a node is the undiscounted sum of its rewards
   from there on; it is added to every (node, action) on the path.
 - The action played is the root action with the best mean return (ties: lowest
-  index; ``best_mean``). A root marked terminal is not searched: its visits and values are zero
+  index; ``best_mean``). A ``root_select`` rule may take UCT's place at the root
+  alone (``sequential_halving``, played with ``best_of_most_visited``). A root marked terminal is not searched: its visits and values are zero
   and its action is 0.
 
 Root parallelism (for few roots, as in training with one env): each root is
@@ -49,7 +50,9 @@ import torch
 
 from adhoc_torchrl.planning.action_selection import best_mean, uct_select
 from adhoc_torchrl.planning.tree import Tree
-from adhoc_torchrl.planning.types import LeafValue, RolloutPolicy, RootChoice, SearchConfig, SearchResult, SelectionRule, Simulator
+from adhoc_torchrl.planning.types import (
+    LeafValue, RolloutPolicy, RootChoice, RootSelection, SearchConfig, SearchResult, SelectionRule, Simulator,
+)
 
 
 @dataclass
@@ -71,9 +74,12 @@ def descend(
     config: SearchConfig,
     generator: torch.Generator | None,
     select: SelectionRule,
+    root_select: RootSelection | None = None,
+    budget: torch.Tensor | None = None,
 ) -> Descent:
     """From the roots of the trees ``rows`` ([M] tree indices), select and simulate one
-    step per level, until a new or terminal outcome, a full edge or the depth."""
+    step per level, until a new or terminal outcome, a full edge or the depth. At the
+    root, ``root_select`` picks (given every tree's playout ``budget``) where it is given."""
     trees, device = tree.size.shape[0], tree.state.device
     node = tree.root[rows]  # [M] flat ids
     descent = Descent(
@@ -87,7 +93,10 @@ def descend(
         if not rows.numel():
             break
         m = rows.numel()
-        action = select(*tree.stats(node), config.c)
+        if level == 1 and root_select is not None:
+            action = root_select(*tree.stats(node), budget[rows])
+        else:
+            action = select(*tree.stats(node), config.c)
         next_state, reward, terminated = simulator.step(
             tree.state.index_select(0, node).view(m, *state_shape), action, generator
         )
@@ -192,6 +201,7 @@ def uct_search(
     choose: RootChoice = best_mean,
     leaf_value: LeafValue | None = None,
     value_weight: float = 1.0,
+    root_select: RootSelection | None = None,
 ) -> SearchResult:
     """Search every root of ``roots`` ([B, ...], the simulator's state layout) with UCT.
 
@@ -199,7 +209,8 @@ def uct_search(
     ``trees`` > 1 searches each root in that many trees sharing its
     ``config.playouts`` (root parallelism); at most one tree per playout.
     ``rollout_policy`` picks the rollout actions (default: uniformly random);
-    ``select`` the action at a decision node, ``choose`` the action played.
+    ``select`` the action at a decision node, ``root_select`` (optional) the one at
+    the root, ``choose`` the action played.
     ``leaf_value`` (optional) scores what lies past the tree: a playout's return is
     its rewards in the tree plus ``value_weight`` times ``leaf_value(leaf,
     steps_left)``, the expected return of the steps a rollout would have taken
@@ -215,13 +226,13 @@ def uct_search(
     with torch.inference_mode():
         result = _search(
             simulator, roots, config, generator, terminal, min(trees, config.playouts), rollout_policy, select, choose,
-            leaf_value, value_weight,
+            leaf_value, value_weight, root_select,
         )
     return SearchResult(action=result.action.clone(), visits=result.visits.clone(), values=result.values.clone())
 
 
 def _search(simulator, roots, config, generator, terminal, trees, rollout_policy, select, choose, leaf_value,
-            value_weight) -> SearchResult:
+            value_weight, root_select) -> SearchResult:
     """``uct_search``'s body, its arguments checked."""
     batch, state_shape = roots.shape[0], roots.shape[1:]
     if terminal is None:
@@ -237,7 +248,7 @@ def _search(simulator, roots, config, generator, terminal, trees, rollout_policy
 
     for p in range(most):
         rows = (budget > p).nonzero().squeeze(1)
-        descent = descend(tree, simulator, rows, state_shape, config, generator, select)
+        descent = descend(tree, simulator, rows, state_shape, config, generator, select, root_select, budget)
         returns = descent.prefix
         if leaf_value is None or value_weight < 1:
             rolled = rollout(simulator, descent.leaf, descent.left, state_shape, generator, rollout_policy)

@@ -38,6 +38,9 @@ LeafValue = Callable[["torch.Tensor", "torch.Tensor"], "torch.Tensor"]
 SelectionRule = Callable[["torch.Tensor", "torch.Tensor", float], "torch.Tensor"]
 """``(visits[M, A], value_sums[M, A], c) -> actions[M]``: the action taken at a decision node."""
 
+RootSelection = Callable[["torch.Tensor", "torch.Tensor", "torch.Tensor"], "torch.Tensor"]
+"""``(visits[M, A], value_sums[M, A], budget[M]) -> actions[M]``: the action taken at a root, given each tree's playout budget."""
+
 RootChoice = Callable[["torch.Tensor", "torch.Tensor"], "torch.Tensor"]
 """``(visits[B, A], values[B, A]) -> actions[B]``: the action played, from the root statistics."""
 
@@ -53,6 +56,7 @@ class SearchConfig(Settings):
 
 
 ROLLOUTS = ("random", "team")
+ROOTS = ("uct", "halving")
 PRECISIONS = ("auto", "fp32", "bf16")  # auto: bf16 where the device computes it natively (learning/precision.py)
 
 
@@ -62,6 +66,7 @@ class PlannerConfig(SearchConfig):
     moves, root parallelism, the precision of the learned networks it runs."""
 
     rollout: str = choice("random", ROLLOUTS, doc="random (the thesis) or team: predator 0 moves as the agent thinks the team would")
+    root: str = choice("uct", ROOTS, doc="the root's action per playout: uct (the thesis) or halving: sequential halving over the root actions, the most visited one with the best mean played")
     value_weight: float = number(0.0, 0, 1, doc="a playout's score past the tree: (1 - w) its rollout's return + w a value of the steps left to the depth, learned from the agent's own episodes; 0 rolls out only (the thesis), 1 uses the value alone; agents that learn no models (plastic) roll out")
     parallel_batch: int = integer(1024, minimum=1, doc="root parallelism: trees per state = parallel_batch // states searched")
     min_tree_playouts: int = integer(8, minimum=1, doc="root parallelism: no tree with fewer playouts than this")

@@ -85,3 +85,12 @@ def gamble() -> TabularMDP:
         edges += [(1, a, goal, 0.5, 0.0), (1, a, 2, 0.5, -1.0), (2, a, goal, 1.0, 0.0)]
         edges += [(3, a, 4, 1.0, -1.0), (4, a, 5, 1.0, -1.0), (5, a, goal, 1.0, 0.0)]
     return TabularMDP(7, 2, edges, [goal])
+
+
+def bandit(means: list[float], spread: float = 1.0) -> TabularMDP:
+    """One step: action ``a`` ends the episode with reward ``means[a] + spread`` or
+    ``means[a] - spread``, by a coin flip, so Q = ``means`` and every return is noisy."""
+    edges = []
+    for a, mean in enumerate(means):
+        edges += [(0, a, 1 + 2 * a, 0.5, mean + spread), (0, a, 2 + 2 * a, 0.5, mean - spread)]
+    return TabularMDP(1 + 2 * len(means), len(means), edges, range(1, 1 + 2 * len(means)))
