@@ -35,8 +35,9 @@ The rules, shared with the sequential oracle in the tests:
   from there on; it is added to every (node, action) on the path.
 - The action played is the root action with the best mean return (ties: lowest
   index; ``best_mean``). A ``root_select`` rule may take UCT's place at the root
-  alone (``sequential_halving``, played with ``best_of_most_visited``). A root marked terminal is not searched: its visits and values are zero
-  and its action is 0.
+  alone (``sequential_halving``, played with ``best_of_most_visited``). A root
+  marked terminal is not searched: its visits and values are zero and its
+  action is 0.
 
 Root parallelism (for few roots, as in training with one env): each root is
 copied into ``trees`` independent trees that share its playouts; their root
