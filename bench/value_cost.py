@@ -34,8 +34,7 @@ def main() -> None:
     size, config = int(cfg["world"]["size"]), LearnerConfig(**cfg["learner"])
     episodes = episodes_of(state["agent"]["learner"]["transitions"])[: args.episodes]
     models = OnlineLearner(size, config, seed=int(cfg["seed"]))
-    value = ValueLearner(size, config.hidden, int(cfg["planner"]["depth"]), config.lr, config.batch_size,
-                         config.capacity, int(cfg["seed"]))
+    value = ValueLearner.of_learner(size, config, int(cfg["planner"]["depth"]), int(cfg["seed"]))
     spent = {"models": 0.0, "value": 0.0}
     for episode in episodes:
         for name, learner in (("models", models), ("value", value)):

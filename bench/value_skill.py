@@ -27,7 +27,7 @@ def skill(run: Path, every: int = 25) -> None:
     state = torch.load(run / CHECKPOINT, map_location="cpu", weights_only=False)
     cfg = state["config"]
     size, config, horizon = int(cfg["world"]["size"]), LearnerConfig(**cfg["learner"]), int(cfg["planner"]["depth"])
-    value = ValueLearner(size, config.hidden, horizon, config.lr, config.batch_size, config.capacity, int(cfg["seed"]))
+    value = ValueLearner.of_learner(size, config, horizon, int(cfg["seed"]))
     steps = torch.arange(1, horizon + 1)  # [H]
     sums, counts = torch.zeros(horizon), torch.zeros(horizon)  # known returns per horizon so far
     errors = {"value": 0.0, "blind": 0.0}

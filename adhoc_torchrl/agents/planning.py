@@ -123,8 +123,8 @@ def leaf_value_learner(cfg, env: AdHocEnv) -> ValueLearner | None:
     the learner's width, step size, batch and capacity), or None."""
     if cfg.planner.value_weight == 0:
         return None
-    return ValueLearner(env.size, int(cfg.learner.hidden), int(cfg.planner.depth), float(cfg.learner.lr),
-                        int(cfg.learner.batch_size), int(cfg.learner.capacity), int(cfg.seed), env.device)
+    return ValueLearner.of_learner(env.size, LearnerConfig.from_section(cfg.learner, "learner"), int(cfg.planner.depth),
+                                   int(cfg.seed), env.device)
 
 
 def networks_precision(cfg, env: AdHocEnv) -> str:

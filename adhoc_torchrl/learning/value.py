@@ -15,6 +15,7 @@ from tensordict import TensorDict, TensorDictBase
 from torch import nn
 
 from adhoc_torchrl.learning.buffer import buffer_contents, make_transition_buffer, restore_buffer
+from adhoc_torchrl.learning.config import LearnerConfig
 from adhoc_torchrl.learning.features import relative_state_features
 from adhoc_torchrl.learning.networks import mlp
 from adhoc_torchrl.seeding import stream, stream_seed
@@ -77,6 +78,12 @@ class ValueLearner:
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=lr)
         self.generator = stream(seed, "learner_value")
         self.buffer = make_transition_buffer(capacity, batch_size, self.generator, device)
+
+    @classmethod
+    def of_learner(cls, size: int, config: LearnerConfig, horizon: int, seed: int,
+                   device: torch.device | str = "cpu") -> "ValueLearner":
+        """The value a run's learner settings give: their width, step size, batch and capacity."""
+        return cls(size, config.hidden, horizon, config.lr, config.batch_size, config.capacity, seed, device)
 
     def learn(self, episode: TensorDictBase) -> dict[str, float]:
         """Add one episode's transitions (``rollout_transitions`` layout), then one pass: -> ``loss/value``."""

@@ -33,8 +33,8 @@ class MCTSPolicy(TensorDictModuleBase):
     drawn from ``team_rollout`` (the team's way as the agent knows it), and with
     ``config.value_weight`` > 0 mixed with or replaced by ``leaf_value``; the root's
     actions are chosen by UCT or, with ``config.root="halving"``, by sequential
-    halving (``ROOT_RULES``). A single
-    env's decision is thus still one batched search; ``bench/planner.py`` checks that its decisions agree with a one-tree
+    halving (``ROOT_RULES``). A single env's decision is thus still one batched
+    search; ``bench/planner.py`` checks that its decisions agree with a one-tree
     search's as often as two one-tree searches agree. It draws from
     ``generator`` if given (an agent's stream), else from its own, seeded by
     ``seed``: same seed, same states, same actions.

@@ -27,10 +27,11 @@ The rules, shared with the sequential oracle in the tests:
   goes on to that depth, stopping at termination. Rollout actions are
   uniformly random (the thesis), or drawn from a ``rollout_policy``
   ``(states, generator) -> actions``; a ``leaf_value``, the expected return
-  of those steps, may be mixed in or take the rollout's place. (The horizon is fixed, rather than a
-  fixed rollout length after the tree, so that every root action's mean is
-  an estimate of the same ``depth``-step return: with -1 per step, a longer
-  playout would otherwise look worse only for being longer.)
+  of those steps, may be mixed in or take the rollout's place. (The horizon
+  is fixed, rather than a fixed rollout length after the tree, so that every
+  root action's mean is an estimate of the same ``depth``-step return: with
+  -1 per step, a longer playout would otherwise look worse only for being
+  longer.)
 - The return of a playout from a node is the undiscounted sum of its rewards
   from there on; it is added to every (node, action) on the path.
 - The action played is the root action with the best mean return (ties: lowest
