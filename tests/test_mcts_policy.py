@@ -175,7 +175,8 @@ def test_single_state_uses_root_parallelism():
 
 
 @pytest.mark.parametrize(
-    "kwargs", [dict(playouts=0), dict(depth=0), dict(c=-1.0), dict(parallel_batch=0), dict(min_tree_playouts=0), dict(rollout="greedy")]
+    "kwargs", [dict(playouts=0), dict(depth=0), dict(c=-1.0), dict(parallel_batch=0), dict(min_tree_playouts=0), dict(rollout="greedy"),
+     dict(rollout_epsilon=1.5), dict(rollout_epsilon=-0.1)]
 )
 def test_invalid_settings_are_refused(kwargs):
     with pytest.raises(ValueError, match=next(iter(kwargs))):
@@ -185,3 +186,8 @@ def test_invalid_settings_are_refused(kwargs):
 def test_team_rollouts_need_the_teams_rollout_policy():
     with pytest.raises(ValueError, match="planner.rollout='team' needs the team's rollout policy"):
         MCTSPolicy(plastic_simulator(greedy, 5), PlannerConfig(rollout="team"))
+
+
+def test_rollout_epsilon_needs_team_rollouts():
+    with pytest.raises(ValueError, match=r"planner.rollout_epsilon=0.5 needs planner.rollout='team'"):
+        MCTSPolicy(plastic_simulator(greedy, 5), PlannerConfig(rollout_epsilon=0.5))

@@ -6,7 +6,7 @@ from adhoc_torchrl.testing.tabular_mdps import BACK, FORWARD, SAFE, gamble, race
 from adhoc_torchrl.testing.sequential_uct import Node, sequential_uct
 
 from adhoc_torchrl.planning.action_selection import uct_select
-from adhoc_torchrl.planning.search import rollout, uct_search
+from adhoc_torchrl.planning.search import epsilon_rollout, rollout, uct_search
 from adhoc_torchrl.planning.types import SearchConfig
 from adhoc_torchrl.planning.simulators import plastic_simulator
 from adhoc_torchrl.envs.teams import greedy
@@ -191,6 +191,17 @@ def test_rollout_policy_replaces_random_rollouts():
     result = uct_search(race(), torch.zeros(1, 1, dtype=torch.long), SearchConfig(playouts=2, depth=10),
                         torch.Generator().manual_seed(0), rollout_policy=forward)
     assert result.values.tolist() == [[-3.0, -2.0]] and result.action.tolist() == [FORWARD]
+
+
+@pytest.mark.parametrize("epsilon", [0.1, 0.4, 1.0])
+def test_epsilon_rollout_moves_at_random_at_that_share_of_steps(epsilon):
+    # The policy always plays 0; a random move is 0 one time in 4, so 1 - epsilon * 3/4
+    # of the moves are 0 and the rest spread evenly over 1..3 (sd of each share < 0.004).
+    always_zero = lambda states, generator: torch.zeros(states.shape[0], dtype=torch.long)  # noqa: E731
+    moves = epsilon_rollout(always_zero, epsilon, 4)(torch.zeros(20_000, 1), _gen(0))
+    shares = torch.bincount(moves, minlength=4).double() / moves.numel()
+    assert shares[0].item() == pytest.approx(1 - epsilon * 3 / 4, abs=0.015)
+    assert shares[1:].tolist() == pytest.approx([epsilon / 4] * 3, abs=0.015)
 
 
 def _forward(states, generator):

@@ -7,7 +7,7 @@ from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
 from adhoc_torchrl.planning.action_selection import best_mean, best_of_most_visited, sequential_halving
-from adhoc_torchrl.planning.search import uct_search
+from adhoc_torchrl.planning.search import epsilon_rollout, uct_search
 from adhoc_torchrl.planning.types import LeafValue, PlannerConfig, RolloutPolicy, Simulator
 
 
@@ -30,7 +30,8 @@ class MCTSPolicy(TensorDictModuleBase):
     ``parallel_batch`` states at a time (simulator calls are far cheaper per
     state in big batches) while every tree keeps ``min_tree_playouts``
     playouts. Rollouts are uniformly random, or with ``config.rollout="team"``
-    drawn from ``team_rollout`` (the team's way as the agent knows it), and with
+    drawn from ``team_rollout`` (the team's way as the agent knows it; with
+    ``config.rollout_epsilon`` a uniformly random move instead at that share of steps), and with
     ``config.value_weight`` > 0 mixed with or replaced by ``leaf_value``; the root's
     actions are chosen by UCT or, with ``config.root="halving"``, by sequential
     halving (``ROOT_RULES``). A single env's decision is thus still one batched
@@ -57,7 +58,13 @@ class MCTSPolicy(TensorDictModuleBase):
             raise ValueError("planner.rollout='team' needs the team's rollout policy (team_rollout)")
         self.simulator = simulator
         self.config = config
+        if config.rollout_epsilon > 0 and config.rollout != "team":
+            raise ValueError(
+                f"planner.rollout_epsilon={config.rollout_epsilon} needs planner.rollout='team' (random rollouts are random already)"
+            )
         self.rollout_policy = team_rollout if config.rollout == "team" else None
+        if config.rollout_epsilon > 0:
+            self.rollout_policy = epsilon_rollout(team_rollout, config.rollout_epsilon, simulator.num_actions)
         self.leaf_value = leaf_value
         self.root_select, self.choose = ROOT_RULES[config.root]
         if generator is None:

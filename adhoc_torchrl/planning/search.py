@@ -47,6 +47,7 @@ statistics are summed before the action is chosen.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import torch
 
@@ -179,6 +180,18 @@ def rollout(
         if not go_on.all():
             rows, state, steps = rows[go_on], state[go_on], steps[go_on]
     return returns
+
+
+def _mixed_move(policy: RolloutPolicy, epsilon: float, num_actions: int, positions: torch.Tensor, generator) -> torch.Tensor:
+    action = policy(positions, generator)
+    uniform = torch.randint(num_actions, action.shape, generator=generator, device=action.device)
+    return torch.where(torch.rand(action.shape, generator=generator, device=action.device) < epsilon, uniform, action)
+
+
+def epsilon_rollout(policy: RolloutPolicy, epsilon: float, num_actions: int) -> RolloutPolicy:
+    """``policy``'s move, or with chance ``epsilon`` a uniformly random one: rollouts
+    that mostly follow the team's way while a wrong model of it cannot hold every step."""
+    return partial(_mixed_move, policy, float(epsilon), int(num_actions))
 
 
 def backup(tree: Tree, descent: Descent, returns: torch.Tensor) -> None:

@@ -66,6 +66,7 @@ class PlannerConfig(SearchConfig):
     moves, root parallelism, the precision of the learned networks it runs."""
 
     rollout: str = choice("random", ROLLOUTS, doc="random (the thesis) or team: predator 0 moves as the agent thinks the team would")
+    rollout_epsilon: float = number(0.0, 0, 1, doc="team rollouts: the chance that predator 0 moves uniformly at random at a rollout step instead of the team's way; 0 always the team's way")
     root: str = choice("uct", ROOTS, doc="the root's action per playout: uct (the thesis) or halving: sequential halving over the root actions, the most visited one with the best mean played")
     value_weight: float = number(0.0, 0, 1, doc="a playout's score past the tree: (1 - w) its rollout's return + w a value of the steps left to the depth, learned from the agent's own episodes; 0 rolls out only (the thesis), 1 uses the value alone; agents that learn no models (plastic) roll out")
     parallel_batch: int = integer(1024, minimum=1, doc="root parallelism: trees per state = parallel_batch // states searched")
