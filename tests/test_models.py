@@ -230,6 +230,19 @@ def test_egocentric_predators_share_one_network():
     assert not torch.equal(model.net.prey(inputs[1:]), rows[1:])
 
 
+@pytest.mark.parametrize("kind", ["mse", "categorical"])
+def test_the_preys_network_can_be_smaller(kind):
+    """``prey_hidden`` sizes the prey's network alone, and only where it has one."""
+    model = make_world_model(kind, 10, inputs="egocentric", prey_hidden=16)
+    widths = lambda net: [layer.out_features for layer in net.modules() if isinstance(layer, torch.nn.Linear)]  # noqa: E731
+    outputs = 2 if kind == "mse" else 5
+    assert widths(model.net.prey) == [16, 16, outputs] and widths(model.net.predator) == [128, 128, outputs]
+    states, joint = random_states(30, 10, seed=2)
+    assert model.raw_output(states, joint).shape[:2] == (30, 5)
+    with pytest.raises(ValueError, match="prey_hidden=16 needs inputs='egocentric'"):
+        make_world_model(kind, 10, inputs="relative", prey_hidden=16)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["mse", "categorical"])
 @pytest.mark.parametrize("inputs", ["absolute", "relative", "egocentric"])

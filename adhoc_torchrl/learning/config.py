@@ -20,6 +20,7 @@ class LearnerConfig(Settings):
     teammate_model: str = choice("shared", TEAMMATE_MODEL_KINDS, doc="shared: one network for every teammate (the thesis); per_slot: one per teammate")
     teammate_inputs: str = choice("thesis", TEAMMATE_INPUT_KINDS, doc="thesis: a teammate's offsets to the prey and to the others, nearest first; targets: those, then each predator's distance to each cell around the prey, how many others are nearer to each cell than the teammate and as near, and which others have a lower index")
     hidden: int = integer(128, minimum=1, doc="units of each hidden layer")
+    prey_hidden: int = integer(0, minimum=0, doc="egocentric world inputs: units of each hidden layer of the prey's network; 0: learner.hidden")
     lr: float = number(1e-3, low=0, low_open=True, doc="Adam learning rate")
     lr_decay: int = integer(0, minimum=0, doc="0: lr throughout (the thesis); h > 0: the updates after k earlier episodes take lr / (1 + k / h), half of lr after h")
     batch_size: int = integer(64, minimum=1, doc="transitions per gradient step")

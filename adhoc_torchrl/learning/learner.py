@@ -74,7 +74,7 @@ def initial_models(size: int, config: LearnerConfig, seed: int) -> tuple[Teammat
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(stream_seed(seed, "learner_weights"))
         teammate_model = TeammateModel(size, config.hidden, config.teammate_model, config.teammate_inputs)
-        world_model = make_world_model(config.world_model, size, config.hidden, config.world_inputs)
+        world_model = make_world_model(config.world_model, size, config.hidden, config.world_inputs, config.prey_hidden)
     return teammate_model, world_model
 
 

@@ -37,11 +37,13 @@ class PerSlotMLP(nn.Module):
 class EntityMLP(nn.Module):
     """One ``mlp`` for the prey's row and one shared by the four predators' rows:
     [..., 5, F] -> [..., 5, out] (row 0 the prey, as ``features.egocentric_world_inputs``
-    lays them out). The predators share weights because the rules treat them alike."""
+    lays them out). The predators share weights because the rules treat them alike; the
+    prey's network may be smaller (``prey_hidden``): its move is a uniform draw whose mean a
+    small network fits, where a large one also fits the draws' noise."""
 
-    def __init__(self, inputs: int, outputs: int, hidden: int):
+    def __init__(self, inputs: int, outputs: int, hidden: int, prey_hidden: int | None = None):
         super().__init__()
-        self.prey = mlp(inputs, outputs, hidden)
+        self.prey = mlp(inputs, outputs, prey_hidden or hidden)
         self.predator = mlp(inputs, outputs, hidden)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:

@@ -73,16 +73,18 @@ class _PursuitWorldModel(TensorDictModuleBase):
     kind: str
     _outputs: int
 
-    def __init__(self, size: int, hidden: int = 128, inputs: str = "absolute"):
+    def __init__(self, size: int, hidden: int = 128, inputs: str = "absolute", prey_hidden: int = 0):
         super().__init__()
         if inputs not in WORLD_INPUTS:
             raise ValueError(f"inputs={inputs!r} is invalid: choose one of {', '.join(WORLD_INPUTS)}")
+        per_entity = inputs == "egocentric"
+        if prey_hidden and not per_entity:
+            raise ValueError(f"prey_hidden={prey_hidden} needs inputs='egocentric' (only there has the prey a network of its own)")
         self.size = check_size(size)
         self.hidden = hidden
         self.inputs = inputs
-        per_entity = inputs == "egocentric"
-        self.net = (EntityMLP(WORLD_INPUTS[inputs], self._outputs // NUM_ENTITIES, hidden) if per_entity
-                    else mlp(WORLD_INPUTS[inputs], self._outputs, hidden))
+        self.net = (EntityMLP(WORLD_INPUTS[inputs], self._outputs // NUM_ENTITIES, hidden, prey_hidden or hidden)
+                    if per_entity else mlp(WORLD_INPUTS[inputs], self._outputs, hidden))
         self.capture_head = CaptureHead(size, hidden)
         self.in_keys = ["positions", "joint_action"]
 
@@ -147,8 +149,8 @@ class WorldModel(_PursuitWorldModel):
     kind = "mse"
     _outputs = 2 * NUM_ENTITIES
 
-    def __init__(self, size: int, hidden: int = 128, inputs: str = "absolute"):
-        super().__init__(size, hidden, inputs)
+    def __init__(self, size: int, hidden: int = 128, inputs: str = "absolute", prey_hidden: int = 0):
+        super().__init__(size, hidden, inputs, prey_hidden)
         self.out_keys = ["predicted_delta"]
 
     def raw_output(self, positions: torch.Tensor, joint_action: torch.Tensor) -> torch.Tensor:
@@ -185,8 +187,8 @@ class CategoricalWorldModel(_PursuitWorldModel):
     kind = "categorical"
     _outputs = NUM_ENTITIES * DISPLACEMENTS
 
-    def __init__(self, size: int, hidden: int = 128, inputs: str = "absolute", max_redraws: int = 8):
-        super().__init__(size, hidden, inputs)
+    def __init__(self, size: int, hidden: int = 128, inputs: str = "absolute", prey_hidden: int = 0, max_redraws: int = 8):
+        super().__init__(size, hidden, inputs, prey_hidden)
         if isinstance(max_redraws, bool) or not isinstance(max_redraws, int) or max_redraws < 0:
             raise ValueError(f"max_redraws={max_redraws!r} is invalid: must be an integer >= 0")
         self.max_redraws = max_redraws
@@ -232,9 +234,12 @@ class CategoricalWorldModel(_PursuitWorldModel):
 WORLD_MODELS: dict[str, type[_PursuitWorldModel]] = {"mse": WorldModel, "categorical": CategoricalWorldModel}
 
 
-def make_world_model(kind: str, size: int, hidden: int = 128, inputs: str = "absolute") -> _PursuitWorldModel:
+def make_world_model(
+    kind: str, size: int, hidden: int = 128, inputs: str = "absolute", prey_hidden: int = 0
+) -> _PursuitWorldModel:
     """The world model named by config (``"mse"``: the thesis's, or ``"categorical"``),
-    reading the state as ``inputs`` (``"absolute"``, the thesis's, ``"relative"`` or ``"egocentric"``)."""
+    reading the state as ``inputs`` (``"absolute"``, the thesis's, ``"relative"`` or ``"egocentric"``);
+    with egocentric inputs the prey's network has ``prey_hidden`` units a layer (0: ``hidden``)."""
     if kind not in WORLD_MODELS:
         raise ValueError(f"world model {kind!r} is unknown: choose one of {', '.join(WORLD_MODELS)}")
-    return WORLD_MODELS[kind](size, hidden, inputs)
+    return WORLD_MODELS[kind](size, hidden, inputs, prey_hidden)
