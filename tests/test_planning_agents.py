@@ -19,19 +19,19 @@ def test_planning_agents_build_from_their_configs(name, learns):
     assert rollout["root_visits"].sum(-1).eq(8).all()
 
 
-def test_mcts_plus_is_mcts_with_its_two_inputs_and_every_setting_still_open():
+def test_mcts_plus_is_mcts_with_its_three_changes_and_every_setting_still_open():
     from adhoc_torchrl.learning.world_models import WorldModel
 
     plus, thesis = compose_config("agent=mcts_plus"), compose_config("agent=mcts")
-    assert (plus.learner.world_model, plus.learner.world_inputs, plus.learner.teammate_inputs) == (
-        "mse", "egocentric", "targets")
-    assert (thesis.learner.world_model, thesis.learner.world_inputs, thesis.learner.teammate_inputs) == (
-        "mse", "absolute", "thesis")
+    changed = ("world_model", "world_inputs", "teammate_inputs", "prey_hidden")
+    assert tuple(plus.learner[k] for k in changed) == ("mse", "egocentric", "targets", 16)
+    assert tuple(thesis.learner[k] for k in changed) == ("mse", "absolute", "thesis", 0)
     assert plus.planner == thesis.planner and plus.agent.name == "mcts_plus"
-    assert {**plus.learner, "world_inputs": "absolute", "teammate_inputs": "thesis"} == {**thesis.learner}  # the two changes
+    assert {**plus.learner, "world_inputs": "absolute", "teammate_inputs": "thesis", "prey_hidden": 0} == {**thesis.learner}
     env = AdHocEnv("greedy", size=5, batch_size=2, seed=0, max_steps=4)
     learner = make_agent(plus, env).learner
     assert isinstance(learner.world_model, WorldModel) and learner.world_model.inputs == "egocentric"
+    assert learner.world_model.net.prey[0].out_features == 16 and learner.world_model.net.predator[0].out_features == 128
     assert learner.teammate_model.inputs == "targets"
     assert compose_config("agent=mcts_plus", "learner.world_model=categorical").learner.world_model == "categorical"
     assert compose_config("agent=mcts_plus", "learner.teammate_inputs=thesis").learner.teammate_inputs == "thesis"

@@ -1,11 +1,22 @@
 hydra:
   run:
-    dir: /tmp/exp/tgt_greedy_5_seed2
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${agent.name}_${team.name}_${world.size}
   sweep:
-    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
-    subdir: ${hydra.job.num}_${agent.name}_${team.name}_${world.size}
+    dir: outputs/prey16
+    subdir: ${agent.name}_${team.name}_${world.size}_seed${seed}
   launcher:
-    _target_: hydra._internal.core_plugins.basic_launcher.BasicLauncher
+    _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
+    n_jobs: 2
+    backend: null
+    prefer: processes
+    require: null
+    verbose: 0
+    timeout: null
+    pre_dispatch: 2*n_jobs
+    batch_size: auto
+    temp_folder: null
+    max_nbytes: null
+    mmap_mode: r
   sweeper:
     _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper
     max_batch_size: null
@@ -26,10 +37,11 @@ hydra:
       \  mcts (UCT over learned world and teammate models, the thesis's agent), plastic\
       \ (UCT\n         over the true rules and team), plastic_nn (true rules, learned\
       \ teammate model),\n         mcts_plus (mcts whose world model reads each entity's\
-      \ own view),\n         mcts_true_team (learned world model, the true team),\
-      \ mcts_library (mcts with a\n         library of learned teammate models, one\
-      \ per team met), dqn (TorchRL's DQN),\n         handcoded (the team's own rule:\
-      \ the all-hand-coded team), random\nTeams:   greedy, aware, probabilistic, greedy_probabilistic,\
+      \ own view and whose\n         teammate model reads the cells around the prey),\n\
+      \         mcts_true_team (learned world model, the true team), mcts_library\
+      \ (mcts with a\n         library of learned teammate models, one per team met),\
+      \ dqn (TorchRL's DQN),\n         handcoded (the team's own rule: the all-hand-coded\
+      \ team), random\nTeams:   greedy, aware, probabilistic, greedy_probabilistic,\
       \ mixed (team.members=[A,B,C]: one rule\n         per teammate); options team.epsilon\
       \ (any team), team.cell_order, team.held_destination,\n         team.path (aware)\n\
       Worlds:  5, 10, 20, or world.size=N, ${allowed:world.size}\nPlanners: thesis\
@@ -37,8 +49,8 @@ hydra:
       \          in one tree per state, team rollouts: a tenth of the simulated steps)\n\
       \nMain settings (docs/configuration.md lists them all; python train.py --cfg\
       \ job prints a run's):\n  planner.playouts, planner.depth, planner.c, planner.rollout=random|team,\
-      \ planner.precision=auto|bf16|fp32\n  learner.world_model=mse|categorical, learner.epochs,\
-      \ learner.data=buffer|episode\n  train.epsilon, train.evaluate_after=[1,50,200],\
+      \ planner.value_weight, planner.precision=auto|bf16|fp32\n  learner.world_model=mse|categorical,\
+      \ learner.epochs, learner.data=buffer|episode\n  train.epsilon, train.evaluate_after=[1,50,200],\
       \ train.team_schedule=[[greedy,200],[aware,200]]\n  eval.episodes, seed, device=cpu|cuda,\
       \ threads=auto|N\n  world.max_steps, world.prey_can_stay\n\nResume: the same\
       \ command with hydra.run.dir=<run dir> (or the same hydra.sweep.dir=<dir>).\n\
@@ -112,28 +124,31 @@ hydra:
       - file
     disable_existing_loggers: false
   env: {}
-  mode: RUN
+  mode: MULTIRUN
   searchpath: []
   callbacks: {}
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=/tmp/exp/tgt_greedy_5_seed2
-    - hydra.mode=RUN
+    - hydra.sweep.dir=outputs/prey16
+    - hydra.sweep.subdir=${agent.name}_${team.name}_${world.size}_seed${seed}
+    - hydra/launcher=parallel
+    - hydra.launcher.n_jobs=2
+    - hydra.mode=MULTIRUN
     task:
     - agent='mcts_plus'
-    - team='greedy'
     - world='5'
-    - learner.teammate_inputs=targets
-    - planner.precision=fp32
+    - team='greedy'
     - seed=2
+    - planner.precision=fp32
     - threads=1
+    - learner.prey_hidden=16
   job:
     name: train
     chdir: false
-    override_dirname: agent='mcts_plus',learner.teammate_inputs=targets,planner.precision=fp32,seed=2,team='greedy',threads=1,world='5'
-    id: ???
-    num: ???
+    override_dirname: agent='mcts_plus',learner.prey_hidden=16,planner.precision=fp32,seed=2,team='greedy',threads=1,world='5'
+    id: train_2
+    num: 2
     config_name: config
     env_set: {}
     env_copy: []
@@ -145,7 +160,7 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /tmp/wt-tgt
+    cwd: /work/main
     config_sources:
     - path: hydra.conf
       schema: pkg
@@ -156,7 +171,7 @@ hydra:
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /tmp/exp/tgt_greedy_5_seed2
+    output_dir: /work/main/outputs/prey16/mcts_plus_greedy_5_seed2
     choices:
       world: '5'
       team: greedy
@@ -169,6 +184,6 @@ hydra:
       hydra/hydra_help: default
       hydra/help: default
       hydra/sweeper: basic
-      hydra/launcher: basic
+      hydra/launcher: parallel
       hydra/output: default
   verbose: false

@@ -1,7 +1,7 @@
 - agent='mcts_plus'
-- team='greedy'
 - world='5'
-- learner.teammate_inputs=targets
-- planner.precision=fp32
+- team='greedy'
 - seed=2
+- planner.precision=fp32
 - threads=1
+- learner.prey_hidden=16

@@ -25,6 +25,9 @@ planner:
   c: 10.0
   width: 8
   rollout: random
+  rollout_epsilon: 0.0
+  root: uct
+  value_weight: 0.0
   parallel_batch: 1024
   min_tree_playouts: 8
   precision: fp32
@@ -34,7 +37,9 @@ learner:
   teammate_model: shared
   teammate_inputs: targets
   hidden: 128
+  prey_hidden: 16
   lr: 0.001
+  lr_decay: 0
   batch_size: 64
   epochs: 1
   data: buffer

@@ -1,0 +1,7 @@
+- agent='mcts_plus'
+- team='greedy'
+- world='5'
+- learner.teammate_inputs=targets
+- planner.precision=fp32
+- seed=0
+- threads=1
