@@ -25,6 +25,7 @@ planner:
   c: 10.0
   width: 8
   rollout: random
+  root: uct
   value_weight: 0.0
   parallel_batch: 1024
   min_tree_playouts: 8

@@ -9,7 +9,10 @@ train:
   epsilon: 0.9
   evaluate_after:
   - 1
+  - 10
+  - 25
   - 50
+  - 100
   - 200
   team_schedule: []
 eval:
@@ -25,16 +28,19 @@ planner:
   c: 10.0
   width: 8
   rollout: random
+  rollout_epsilon: 0.0
+  root: uct
   value_weight: 0.0
   parallel_batch: 1024
   min_tree_playouts: 8
   precision: fp32
 learner:
   world_model: mse
-  world_inputs: absolute
+  world_inputs: egocentric
   teammate_model: shared
-  teammate_inputs: thesis
+  teammate_inputs: targets
   hidden: 128
+  prey_hidden: 16
   lr: 0.001
   lr_decay: 0
   batch_size: 64
@@ -45,7 +51,7 @@ learner:
 logger:
   tensorboard: true
 agent:
-  name: plastic_nn
+  name: mcts_plus
 team:
   epsilon: 0.0
   cell_order:
