@@ -38,10 +38,10 @@ class EntityMLP(nn.Module):
     """One ``mlp`` for the prey's row and one shared by the four predators' rows:
     [..., 5, F] -> [..., 5, out] (row 0 the prey, as ``features.egocentric_world_inputs``
     lays them out). The predators share weights because the rules treat them alike; the
-    prey's network may be smaller (``prey_hidden``): its move is a uniform draw whose mean a
-    small network fits, where a large one also fits the draws' noise."""
+    prey's network may be smaller (``prey_hidden`` units a layer, 0: ``hidden``): its move is
+    a uniform draw whose mean a small network fits, where a large one also fits the draws' noise."""
 
-    def __init__(self, inputs: int, outputs: int, hidden: int, prey_hidden: int | None = None):
+    def __init__(self, inputs: int, outputs: int, hidden: int, prey_hidden: int = 0):
         super().__init__()
         self.prey = mlp(inputs, outputs, prey_hidden or hidden)
         self.predator = mlp(inputs, outputs, hidden)

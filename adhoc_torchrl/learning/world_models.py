@@ -83,7 +83,7 @@ class _PursuitWorldModel(TensorDictModuleBase):
         self.size = check_size(size)
         self.hidden = hidden
         self.inputs = inputs
-        self.net = (EntityMLP(WORLD_INPUTS[inputs], self._outputs // NUM_ENTITIES, hidden, prey_hidden or hidden)
+        self.net = (EntityMLP(WORLD_INPUTS[inputs], self._outputs // NUM_ENTITIES, hidden, prey_hidden)
                     if per_entity else mlp(WORLD_INPUTS[inputs], self._outputs, hidden))
         self.capture_head = CaptureHead(size, hidden)
         self.in_keys = ["positions", "joint_action"]

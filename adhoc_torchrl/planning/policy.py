@@ -64,7 +64,7 @@ class MCTSPolicy(TensorDictModuleBase):
             )
         self.rollout_policy = team_rollout if config.rollout == "team" else None
         if config.rollout_epsilon > 0:
-            self.rollout_policy = epsilon_rollout(team_rollout, config.rollout_epsilon, simulator.num_actions)
+            self.rollout_policy = epsilon_rollout(self.rollout_policy, config.rollout_epsilon, simulator.num_actions)
         self.leaf_value = leaf_value
         self.root_select, self.choose = ROOT_RULES[config.root]
         if generator is None:
