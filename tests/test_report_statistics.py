@@ -3,6 +3,8 @@ trees of runs with known means: the estimates are rliable's and numpy's, the nor
 puts random at 0 and plastic at 1, the probability of improvement tells a better agent from a
 copy, the bootstrap is seeded, and a report of one seed per cell has none of it."""
 import csv
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -130,6 +132,79 @@ def test_one_seed_per_cell_keeps_the_report_as_it_was(tmp_path):
     with (tmp_path / "report.csv").open() as f:
         assert {r["kind"] for r in csv.DictReader(f)} == {"seed"}
     assert not [p for pattern in ("aggregate_*", "improvement_*", "curve_*") for p in tmp_path.glob(pattern)]
+
+
+def final_table(report_md: str) -> list[str]:
+    """The rows of the report's table after the last checkpoint (header included)."""
+    section = report_md.split("### After ")[1].split("### Per cell and checkpoint")[0]
+    return [line for line in section.splitlines() if line.startswith("|")]
+
+
+def test_the_final_table_has_an_agent_a_row_and_a_task_a_column_with_the_across_seed_estimates(tmp_path):
+    write_table(tmp_path, teams=("aware", "greedy"))
+    for path in tmp_path.glob("*_aware_*/results.json"):  # aware runs on 10x10: the columns go by world, then team
+        results = json.loads(path.read_text())
+        path.write_text(json.dumps({**results, "world": 10}))
+    for name in ("random_aware", "plastic_aware"):
+        results = json.loads((tmp_path / name / "results.json").read_text())
+        (tmp_path / name / "results.json").write_text(json.dumps({**results, "world": 10}))
+    assert report([str(tmp_path)]) == 0
+    text = (tmp_path / "report.md").read_text()
+    header, rule, *rows = final_table(text)
+    assert header == "| agent | greedy 5x5 | aware 10x10 |" and rule == "| --- | ---: | ---: |"
+    assert [row.split(" | ")[0] for row in rows] == ["| `mcts`", "| `plastic`", "| `dqn`", "| `random`"]
+    by_agent = {row.split(" | ")[0][2:]: row.split(" | ")[1:] for row in rows}
+    per_cell = {(line.split(" | ")[0][2:], line.split(" | ")[2]): line.split(" | ")[6]
+                for line in text.split("### Per cell and checkpoint")[1].split("Learning curves")[0].splitlines()
+                if " | 50 | " in line}
+    assert by_agent["`mcts`"][0] == per_cell[("greedy", "mcts")]  # the same estimate as the table below
+    assert by_agent["`dqn`"][0] == per_cell[("greedy", "dqn")] + " (3 seeds)"  # fewer seeds than mcts's five
+    assert by_agent["`plastic`"][0] == "6.00 [4.00, 8.00]"  # one run: its own t-interval, no seed count
+    assert by_agent["`random`"][1] == "50.00 [48.00, 52.00] |"
+
+
+def test_a_cell_s_interval_stays_where_it_is_when_other_runs_join_the_table(tmp_path):
+    write_table(tmp_path / "before")
+    write_table(tmp_path / "after", teams=("greedy", "aware"))
+    for seed, means in enumerate([(20.0, 10.0), (21.0, 11.0), (23.0, 9.0), (22.0, 12.0), (25.0, 10.0)]):
+        write_run(tmp_path / "after", f"plastic_nn_{seed}", seed=seed, means=means, agent="plastic_nn")
+    for table in ("before", "after"):
+        assert report([str(tmp_path / table)]) == 0
+    before, after = (aggregate_rows(tmp_path / table) for table in ("before", "after"))
+    for key in [k for k in before if k[1] == "greedy" and k[0] in ("mcts", "dqn")]:
+        assert (before[key]["low"], before[key]["high"]) == (after[key]["low"], after[key]["high"])
+
+
+def test_the_iqm_is_scipy_s_trimmed_mean_to_the_last_bit():
+    rng = np.random.default_rng(0)
+    for shape in ((5,), (4, 3), (7, 2), (10, 1), (2, 5)):
+        scores = rng.normal(size=shape).round(1)  # ties as well
+        assert np.array_equal(statistics.iqm(scores, axis=0), stats.trim_mean(scores, 0.25, axis=0))
+        assert statistics.iqm(scores, axis=None) == metrics.aggregate_iqm(scores)
+
+
+def test_the_pair_share_is_rliable_s_probability_of_improvement():
+    rng = np.random.default_rng(1)
+    for n, m in ((5, 5), (3, 5), (1, 4)):
+        x, y = rng.integers(0, 4, size=n).astype(float), rng.integers(0, 4, size=m).astype(float)  # many ties
+        assert statistics.pair_share(x, y) == pytest.approx(metrics.probability_of_improvement(x[:, None], y[:, None]))
+    same = np.array([1.0, 2.0, 3.0])
+    assert statistics.pair_share(same, same) == 0.5
+
+
+@pytest.mark.slow
+def test_the_published_report_is_what_its_runs_give(tmp_path):
+    published = Path(__file__).parent.parent / "results" / "thesis-table-seeds"
+    assert report([str(published / "runs"), "--out", str(tmp_path), "--reps", "2000"]) == 0
+    assert (tmp_path / "report.md").read_text() == (published / "report.md").read_text()
+
+
+def test_the_readme_s_table_across_seeds_is_the_published_report_s():
+    root = Path(__file__).parent.parent
+    published = final_table((root / "results" / "thesis-table-seeds" / "report.md").read_text())
+    readme = root.joinpath("README.md").read_text().splitlines()
+    start = readme.index(published[0])
+    assert readme[start:start + len(published)] == published
 
 
 @pytest.mark.parametrize("args, message", [

@@ -273,7 +273,8 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or args.multirun
     out.mkdir(parents=True, exist_ok=True)
     summary = aggregate(rows)
-    across_seeds, aggregate_rows = statistics.seed_section(rows, out, COLOURS, pairs, args.bootstrap_seed, args.reps)
+    across_seeds, aggregate_rows = statistics.seed_section(rows, out, COLOURS, pairs, args.bootstrap_seed, args.reps,
+                                                           AGENT_ORDER)
     write_csv(rows + aggregate_rows, out / "report.csv")
     table = "\n".join(part for part in (markdown(summary) + across_seeds, truth_markdown(rows)) if part)
     (out / "report.md").write_text(table)

@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import sys
 import warnings
+import zlib
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Callable, Iterator, Sequence
 
 import numpy as np
-from scipy import stats
 
 from adhoc_torchrl.experiment.figures import pyplot, save_chart
 
@@ -81,27 +81,44 @@ def interval_estimates(scores: np.ndarray | list[np.ndarray], func: Callable[...
     return np.atleast_1d(points["x"]), np.asarray(intervals["x"]).reshape(2, -1)
 
 
+def iqm(scores: np.ndarray, axis: int | None = 0) -> np.ndarray:
+    """The interquartile mean (the 25% trimmed mean) along ``axis`` (``None``: of every value),
+    by the same steps as scipy's ``trim_mean``, which rliable's ``aggregate_iqm`` calls, so the
+    same numbers, without its per-call checks: a bootstrap calls it thousands of times."""
+    a = np.asarray(scores, dtype=float)
+    if axis is None:
+        a, axis = a.ravel(), 0
+    n = a.shape[axis]
+    low, high = int(0.25 * n), n - int(0.25 * n)
+    kept = [slice(None)] * a.ndim
+    kept[axis] = slice(low, high)
+    return np.mean(np.partition(a, (low, high - 1), axis)[tuple(kept)], axis=axis)
+
+
 def _per_task_mean_and_iqm(scores: np.ndarray) -> np.ndarray:
-    """Each column's mean, then each column's IQM (rliable's ``aggregate_iqm`` of that column)."""
-    return np.concatenate([scores.mean(axis=0), stats.trim_mean(scores, proportiontocut=0.25, axis=0)])
+    """Each column's mean, then each column's IQM."""
+    return np.concatenate([scores.mean(axis=0), iqm(scores, axis=0)])
+
+
+def seed_estimates(values: list[float], seed: int, reps: int = REPS) -> dict[str, Estimate]:
+    """The ``mean`` and ``iqm`` of one cell's seeds' means, each with its bootstrap CI over the
+    seeds (rliable's stratified bootstrap of a single task)."""
+    matrix = np.asarray(values, dtype=float)[:, None]  # runs x 1 task
+    points, intervals = interval_estimates(matrix, _per_task_mean_and_iqm, seed, reps)
+    return {name: Estimate(float(points[i]), float(intervals[0, i]), float(intervals[1, i]), len(values))
+            for i, name in enumerate(("mean", "iqm"))}
+
+
+def cell_seed(seed: int, key: tuple) -> int:
+    """The bootstrap seed of one cell: ``seed`` and the cell's key, so that each cell draws a
+    stream of its own and its interval stays where it is when other runs join the table."""
+    return (seed + zlib.crc32(repr(key).encode())) % 2**32
 
 
 def cell_estimates(means: dict[tuple, list[float]], seed: int, reps: int = REPS) -> dict[tuple, dict[str, Estimate]]:
     """For each cell (any key) with more than one seed: the ``mean`` and ``iqm`` across its
-    seeds' mean steps, with stratified bootstrap CIs. Cells with the same seed count are one
-    runs x cells matrix, each column resampled over its own runs."""
-    out: dict[tuple, dict[str, Estimate]] = {}
-    by_count: dict[int, list[tuple]] = {}
-    for key, values in means.items():
-        if len(values) > 1:
-            by_count.setdefault(len(values), []).append(key)
-    for count, keys in sorted(by_count.items()):
-        matrix = np.array([means[key] for key in keys], dtype=float).T  # runs x cells
-        points, intervals = interval_estimates(matrix, _per_task_mean_and_iqm, seed, reps)
-        for j, key in enumerate(keys):
-            out[key] = {name: Estimate(float(points[i]), float(intervals[0, i]), float(intervals[1, i]), count)
-                        for name, i in (("mean", j), ("iqm", len(keys) + j))}
-    return out
+    seeds' mean steps, with bootstrap CIs, each cell resampled on its own."""
+    return {key: seed_estimates(values, cell_seed(seed, key), reps) for key, values in means.items() if len(values) > 1}
 
 
 def normalised(steps: float, random: float, plastic: float) -> float:
@@ -112,9 +129,7 @@ def normalised(steps: float, random: float, plastic: float) -> float:
 def _iqm_and_mean(*tasks: np.ndarray) -> np.ndarray:
     """The IQM over every run of every task, and the mean of the tasks' means (rliable's
     ``aggregate_iqm`` and ``aggregate_mean`` where each task has its own run count)."""
-    from rliable import metrics
-
-    return np.array([metrics.aggregate_iqm(np.concatenate(tasks)), np.mean([task.mean() for task in tasks])])
+    return np.array([iqm(np.concatenate(tasks), axis=None), np.mean([task.mean() for task in tasks])])
 
 
 def aggregate(tasks: list[np.ndarray], seed: int, reps: int = REPS) -> dict[str, Estimate]:
@@ -126,13 +141,19 @@ def aggregate(tasks: list[np.ndarray], seed: int, reps: int = REPS) -> dict[str,
             for i, name in enumerate(("iqm", "mean"))}
 
 
-def _improvement(*pairs: np.ndarray) -> np.ndarray:
-    """rliable's ``probability_of_improvement`` of X over Y, for X's and Y's runs given task by
-    task (x_1, y_1, x_2, y_2, ...): P(X > Y) averaged over the tasks."""
-    from rliable import metrics
+def pair_share(x: np.ndarray, y: np.ndarray) -> float:
+    """The share of (x, y) pairs with x > y, ties counting half: the Mann-Whitney U over the pair
+    count, which is rliable's ``probability_of_improvement`` on one task, without scipy's
+    per-call overhead (the bootstrap calls it thousands of times)."""
+    above = x[:, None] > y[None, :]
+    tied = x[:, None] == y[None, :]
+    return float(above.mean() + 0.5 * tied.mean())
 
-    return np.array([np.mean([metrics.probability_of_improvement(x[:, None], y[:, None])
-                              for x, y in zip(pairs[::2], pairs[1::2])])])
+
+def _improvement(*pairs: np.ndarray) -> np.ndarray:
+    """P(X > Y) averaged over the tasks, for X's and Y's runs given task by task (x_1, y_1, x_2,
+    y_2, ...)."""
+    return np.array([np.mean([pair_share(x, y) for x, y in zip(pairs[::2], pairs[1::2])])])
 
 
 def improvement(x_tasks: list[list[float]], y_tasks: list[list[float]], seed: int, reps: int = REPS) -> Estimate:
@@ -205,10 +226,11 @@ def _ci(e: Estimate) -> str:
 
 
 def seed_section(rows: list[dict], out: Path, colours: dict[str, str], pairs: list[tuple[str, str]] | None = None,
-                 seed: int = 0, reps: int = REPS) -> tuple[str, list[dict]]:
+                 seed: int = 0, reps: int = REPS, order: Sequence[str] = ()) -> tuple[str, list[dict]]:
     """The report's statistics over seeds, where a cell has more than one: its markdown (with
     the figures it writes to ``out``) and the CSV's aggregate rows. ``rows`` are the report's
-    (one per run and checkpoint); nothing where every cell has one seed."""
+    (one per run and checkpoint); nothing where every cell has one seed. ``order``: the agents'
+    order in the final table (others after them, by name)."""
     cells: dict[tuple, list[dict]] = {}
     for r in rows:
         cells.setdefault((r["agent"], r["team"], r["world"], r["variant"], r["after_episodes"]), []).append(r)
@@ -216,7 +238,7 @@ def seed_section(rows: list[dict], out: Path, colours: dict[str, str], pairs: li
         return "", []
     level = f"{CONFIDENCE:.0%}"
     estimates = cell_estimates({key: [r["mean"] for r in runs] for key, runs in cells.items()}, seed, reps)
-    lines = ["", "## Across seeds", "",
+    lines = ["", "## Across seeds", "", *final_table(cells, estimates, order), "", "### Per cell and checkpoint", "",
              f"Per cell and checkpoint with more than one seed: the mean and the interquartile mean (IQM) across "
              f"seeds of each seed's mean steps to capture (lower is better), each with a {level} stratified "
              f"bootstrap CI ({reps} resamples, rliable). Each seed's own t-interval is in report.csv.", "",
@@ -239,6 +261,51 @@ def seed_section(rows: list[dict], out: Path, colours: dict[str, str], pairs: li
     lines += normalised_section(cells, out, colours, seed, reps)
     lines += improvement_section(cells, out, pairs, seed, reps)
     return "\n".join(lines) + "\n", csv_rows
+
+
+TEAM_ORDER = ("greedy", "aware")  # the thesis table's order; other teams after them, by name
+
+
+def _task_key(task: tuple[str, int]) -> tuple:
+    team, world = task
+    return world, TEAM_ORDER.index(team) if team in TEAM_ORDER else len(TEAM_ORDER), team
+
+
+def final_table(cells: dict[tuple, list[dict]], estimates: dict[tuple, dict[str, Estimate]],
+                order: Sequence[str] = ()) -> list[str]:
+    """The last checkpoint as one table, a row per agent (and variant) and a column per (team,
+    world), smallest world first: the mean across seeds with its bootstrap CI (the estimates of
+    the table below it), or one run's own t-interval. A learning agent's cell with fewer seeds
+    than the table's most says how many. The README's headline table is a copy of it."""
+    last = max(key[4] for key in cells)
+    final = {key: runs for key, runs in cells.items() if key[4] == last}
+    tasks = sorted({(key[1], key[2]) for key in final}, key=_task_key)
+    rank = {agent: i for i, agent in enumerate(order)}
+    labels = sorted(dict.fromkeys((key[0], key[3]) for key in final),
+                    key=lambda label: (rank.get(label[0], len(rank)), label))
+    most = max(len(runs) for runs in final.values())
+    several = {key[0] for key, runs in cells.items() if len(runs) > 1}
+    level = f"{final[next(iter(final))][0]['confidence']:.0%}"
+    lines = [f"### After {last} training episodes", "",
+             f"Mean steps to capture (lower is better): across seeds, the mean with its {CONFIDENCE:.0%} stratified "
+             f"bootstrap CI; an agent of one seed, its run's {level} t-interval over its episodes.", "",
+             "| agent | " + " | ".join(f"{team} {world}x{world}" for team, world in tasks) + " |",
+             "| --- | " + " | ".join("---:" for _ in tasks) + " |"]
+    for agent, variant in labels:
+        entries = []
+        for team, world in tasks:
+            key = (agent, team, world, variant, last)
+            if key not in final:
+                entries.append("")
+                continue
+            if key in estimates:
+                text, n = str(estimates[key]["mean"]), estimates[key]["mean"].n
+            else:
+                run = final[key][0]
+                text, n = f"{run['mean']:.2f} [{run['low']:.2f}, {run['high']:.2f}]", 1
+            entries.append(text + (f" ({n} seed{'s' if n > 1 else ''})" if agent in several and n < most else ""))
+        lines.append(f"| `{agent}`{' ' + variant if variant else ''} | " + " | ".join(entries) + " |")
+    return lines
 
 
 def _task_runs(cells: dict[tuple, list[dict]], agent: str, team: str, world: int, after: int) -> list[list[dict]]:

@@ -33,7 +33,7 @@ import sys
 from pathlib import Path
 
 from adhoc_torchrl.experiment.figures import pyplot
-from adhoc_torchrl.experiment.statistics import CONFIDENCE, REPS, Estimate, cell_estimates, difference
+from adhoc_torchrl.experiment.statistics import CONFIDENCE, REPS, Estimate, difference, seed_estimates
 
 WINDOW = 10  # episodes either side of a switch for the world model's accuracy, and the curves' moving average
 
@@ -153,7 +153,7 @@ def mean_over_seeds(values: list[float], seed: int, reps: int) -> Estimate:
     """The mean of the seeds' means with its bootstrap CI (none from one seed)."""
     if len(values) == 1:
         return Estimate(values[0], math.nan, math.nan, 1)
-    return cell_estimates({"runs": values}, seed, reps)["runs"]["mean"]
+    return seed_estimates(values, seed, reps)["mean"]
 
 
 def verdict(gain: Estimate) -> str:
