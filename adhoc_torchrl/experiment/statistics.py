@@ -8,8 +8,8 @@ per-cell estimates are of the steps themselves (the mean and the IQM do not depe
 direction), the normalised score is ``(random - x) / (random - plastic)`` (higher is
 better), and the probability of improvement compares negated steps, so ``P(X > Y)`` is the
 probability that X captures in fewer steps. The bootstrap draws from numpy's global stream
-(rliable's resampling does), which is seeded for each estimate and then restored: the same
-results give the same report.
+(rliable's resampling does), which is seeded for each estimate (a cell's from the seed and
+the cell's name) and then restored: the same results give the same report.
 """
 from __future__ import annotations
 
