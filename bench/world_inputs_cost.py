@@ -7,10 +7,11 @@ planner calls it) on ``--batch`` crowded states of greedy play, for each input k
 world model kind, the kinds timed in turn within each of ``--rounds`` rounds so that a
 noisy machine slows them alike. Untrained models: the cost does not depend on the weights.
 Prints the median milliseconds per step of each kind and its ratio to ``absolute`` (the
-thesis's); then, the same way, the milliseconds of the teammates' draw (``simulator.teammates``)
+thesis's), with one more column for the egocentric model whose prey network is
+``--prey-hidden`` units wide (``learner.prey_hidden``, ``mcts_plus``'s 16); then, the same way, the milliseconds of the teammates' draw (``simulator.teammates``)
 of each teammate input kind and its ratio to ``thesis``.
 
-    PYTHONPATH=. python bench/world_inputs_cost.py [--sizes 10 20] [--batch 125] [--threads 1]
+    PYTHONPATH=. python bench/world_inputs_cost.py [--sizes 10 20] [--batch 125] [--threads 1] [--prey-hidden 16]
 """
 from __future__ import annotations
 
@@ -75,11 +76,14 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=200, help="steps per timing")
     parser.add_argument("--rounds", type=int, default=7)
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--prey-hidden", type=int, default=16, help="the narrow prey network's width")
     args = parser.parse_args()
+    narrow = f"ego/prey {args.prey_hidden}"
+    kinds = [*WORLD_INPUT_KINDS, narrow]
     torch.set_num_threads(args.threads)
     print(machine_line(), f"torch threads {args.threads}, batch {args.batch}")
-    print(f"{'N':>3} {'world':<11} " + " ".join(f"{kind + ' ms':>14}" for kind in WORLD_INPUT_KINDS)
-          + " " + " ".join(f"{kind + '/abs':>14}" for kind in WORLD_INPUT_KINDS[1:]))
+    print(f"{'N':>3} {'world':<11} " + " ".join(f"{kind + ' ms':>16}" for kind in kinds)
+          + " " + " ".join(f"{kind + '/abs':>16}" for kind in kinds[1:]))
     for size in args.sizes:
         generator = torch.Generator().manual_seed(size)
         states = team_states(greedy, size, generator, batch=args.batch)[-args.batch:]
@@ -87,11 +91,13 @@ def main() -> None:
         for world_model in WORLD_MODEL_KINDS:
             torch.manual_seed(0)
             teammates = TeammateModel(size)
-            steps = {kind: partial(learned_simulator(make_world_model(world_model, size, inputs=kind), teammates).step,
-                                   states, actions) for kind in WORLD_INPUT_KINDS}
+            models = {kind: make_world_model(world_model, size, inputs=kind) for kind in WORLD_INPUT_KINDS}
+            models[narrow] = make_world_model(world_model, size, inputs="egocentric", prey_hidden=args.prey_hidden)
+            steps = {kind: partial(learned_simulator(model, teammates).step, states, actions)
+                     for kind, model in models.items()}
             median = medians_in_turn(steps, args.steps, args.rounds)
-            print(f"{size:>3} {world_model:<11} " + " ".join(f"{median[k]:>14.3f}" for k in WORLD_INPUT_KINDS) + " "
-                  + " ".join(f"{median[k] / median['absolute']:>14.2f}" for k in WORLD_INPUT_KINDS[1:]), flush=True)
+            print(f"{size:>3} {world_model:<11} " + " ".join(f"{median[k]:>16.3f}" for k in kinds) + " "
+                  + " ".join(f"{median[k] / median['absolute']:>16.2f}" for k in kinds[1:]), flush=True)
     teammate_rows(args.sizes, args.batch, args.steps, args.rounds)
 
 
