@@ -302,7 +302,7 @@ def final_table(cells: dict[tuple, list[dict]], estimates: dict[tuple, dict[str,
                 text, n = str(estimates[key]["mean"]), estimates[key]["mean"].n
             else:
                 run = final[key][0]
-                text, n = f"{run['mean']:.2f} [{run['low']:.2f}, {run['high']:.2f}]", 1
+                text, n = str(Estimate(run["mean"], run["low"], run["high"], 1)), 1
             entries.append(text + (f" ({n} seed{'s' if n > 1 else ''})" if agent in several and n < most else ""))
         lines.append(f"| `{agent}`{' ' + variant if variant else ''} | " + " | ".join(entries) + " |")
     return lines
