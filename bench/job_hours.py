@@ -1,13 +1,16 @@
 """How long each job of a sweep took, from its run directories: the figures to plan a table by.
 
-A run's job time is read from its ``train.log``: each start of the run (a ``run directory:``
-line) opens a part that lasts to the part's last line, and the parts are summed, so a run
-resumed over several sessions counts only the time it ran. The part of a session after a
-run's last line (an interrupted evaluation writes none) is not counted, so a run
-interrupted part-way reads low: the job hours are a lower bound. The evaluations' hours are
-exact: each evaluation's ``seconds`` in ``results.json`` sum its own parts across resumes.
-Both are wall time: jobs that shared the cores with others read as long as they took, not
-as they would alone.
+A run whose every checkpoint recorded its training (``training_seconds`` in
+``results.json``) has exact job hours: its training and evaluations summed, each across
+resumes. An older run's are read from its ``train.log``: each start of the run (a ``run
+directory:`` line) opens a part that lasts to the part's last line, and the parts are
+summed, so a run resumed over several sessions counts only the time it ran. The part of a
+session after a run's last line (an interrupted evaluation writes none) is not counted, so
+such a run interrupted part-way reads low: its job hours are a lower bound. The
+evaluations' hours are exact for every run: each evaluation's ``seconds`` sum its own parts
+across resumes (an agent that learns nothing plays one evaluation for all its checkpoints,
+counted once). All are wall time: jobs that shared the cores with others read as long as
+they took, not as they would alone.
 
 Prints one row per agent, team and world (runs, the median and range of job hours, the
 median hours of the evaluations) and the totals; with ``--sessions`` the wall time of the
@@ -47,19 +50,37 @@ def job_seconds(log: Path) -> float:
     return total
 
 
+def evaluation_seconds(results: dict) -> float:
+    """The seconds a run spent evaluating; an agent that learns nothing, with no team
+    schedule, evaluated once and copied that evaluation to its other checkpoints."""
+    evaluations = results["evaluations"]
+    if not results["learns"] and not results["config"]["train"].get("team_schedule"):
+        evaluations = evaluations[:1]
+    return sum(e.get("seconds", 0.0) for e in evaluations)
+
+
+def recorded_seconds(results: dict) -> float | None:
+    """The run's exact seconds, training and evaluations, where every checkpoint recorded its training."""
+    trained = [e.get("training_seconds") for e in results["evaluations"]]
+    return None if None in trained else sum(trained) + evaluation_seconds(results)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", type=Path, help="a directory of run directories (a sweep, or a published runs/)")
     parser.add_argument("--sessions", type=Path, nargs="*", default=[], help="reproduce.json files: their wall time")
     args = parser.parse_args()
     cells: dict[tuple, list[tuple[float, float]]] = defaultdict(list)
+    exact = 0
     for results_path in sorted(args.runs.glob("*/results.json")):
         results = json.loads(results_path.read_text())
         log = results_path.with_name("train.log")
-        if not log.exists():
+        recorded = recorded_seconds(results)
+        if recorded is None and not log.exists():
             continue
-        evaluations = sum(e.get("seconds", 0.0) for e in results["evaluations"])
-        cells[(results["agent"], results["team"], results["world"])].append((job_seconds(log), evaluations))
+        exact += recorded is not None
+        seconds = recorded if recorded is not None else job_seconds(log)
+        cells[(results["agent"], results["team"], results["world"])].append((seconds, evaluation_seconds(results)))
     print(f"{'agent':16s} {'team':7s} {'N':>3s} {'runs':>4s} {'job h':>6s} {'range':>11s} {'evaluations h':>13s}")
     total = evaluated = 0.0
     for (agent, team, world), jobs in sorted(cells.items(), key=lambda c: (c[0][2], c[0][0], c[0][1])):
@@ -68,8 +89,8 @@ def main() -> None:
         evaluated += sum(e for _, e in jobs)
         print(f"{agent:16s} {team:7s} {world:3d} {len(jobs):4d} {statistics.median(hours):6.2f} "
               f"{min(hours):5.2f}-{max(hours):<5.2f} {statistics.median(e / 3600 for _, e in jobs):13.2f}")
-    print(f"all {sum(len(j) for j in cells.values())} runs: at least {total / 3600:.1f} job hours, "
-          f"{evaluated / 3600:.1f} of them evaluating")
+    print(f"all {sum(len(j) for j in cells.values())} runs: at least {total / 3600:.1f} job hours "
+          f"({exact} runs exact, the others from their logs), {evaluated / 3600:.1f} of them evaluating")
     if args.sessions:
         wall = [sum(s["seconds"] for s in json.loads(p.read_text())["sessions"]) for p in args.sessions]
         print(f"wall time of {len(wall)} command(s): {sum(wall) / 3600:.1f} h "

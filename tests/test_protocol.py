@@ -6,6 +6,7 @@ import torch
 from adhoc_torchrl.experiment.checkpoint import CheckpointError
 from adhoc_torchrl.experiment.protocol import CHECKPOINT, Experiment, run
 from adhoc_torchrl.experiment.config import compose_config
+from adhoc_torchrl.experiment.switch_report import scalars
 
 
 def test_non_learning_agent_is_evaluated_once_for_every_checkpoint(tmp_path):
@@ -56,8 +57,13 @@ def test_end_to_end_run_directory(agent, tmp_path):
     assert (tmp_path / "results.json").exists() and (tmp_path / CHECKPOINT).exists()
     tags = event_tags(tmp_path)
     assert {"eval/mean", "eval/low", "eval/high", "eval/capped", "time/eval_seconds"} <= tags
+    trained = [e["training_seconds"] for e in results["evaluations"]]
+    assert trained == [0.0, 0.0] or results["learns"]
     if results["learns"]:
         assert results["trained_episodes"] == 3
+        # each checkpoint's training seconds: its own episodes' as TensorBoard has them
+        episode = scalars(tmp_path)["time/episode_seconds"]
+        assert trained == pytest.approx([episode[1], episode[2] + episode[3]], rel=1e-5)
         assert {"train/steps", "time/episode_seconds", "loss/capture", "heldout/world/prey_exact"} <= tags
         # the agent told the true team learns no teammate model, so it scores none
         learned_teammates = {"loss/teammate", "heldout/teammate/accuracy"}

@@ -204,6 +204,57 @@ def test_the_status_line_estimates_each_running_job_and_counts_a_stalled_one_as_
     assert f"about {reproduce.clock(left)} left" in line and line.startswith("[0:02] 0/3 jobs complete")
 
 
+
+def write_results(runs: Path, seed: int, parts: list[tuple[float | None, float]], schedule=(1, 10), learns=True) -> None:
+    """A seed's results.json with the (training seconds, evaluation seconds) of each checkpoint it reached."""
+    run_dir = runs / f"mcts_greedy_5_seed{seed}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    evaluations = [{"after_episodes": after, "training_seconds": training, "seconds": seconds}
+                   for after, (training, seconds) in zip(schedule, parts)]
+    (run_dir / "results.json").write_text(json.dumps({
+        "seed": seed, "learns": learns, "config": {"train": {"evaluate_after": list(schedule)}},
+        "evaluations": evaluations}))
+
+
+def test_a_jobs_parts_are_weighted_by_what_they_took_its_cells_complete_seeds(tmp_path):
+    write_results(tmp_path, 0, [(10.0, 300.0), (90.0, 20.0)])
+    write_results(tmp_path, 1, [(30.0, 500.0), (70.0, 40.0)])
+    write_results(tmp_path, 3, [(None, 900.0), (5.0, 900.0)])  # resumed from a checkpoint that kept no seconds
+    write_results(tmp_path, 4, [(1.0, 900.0)])  # not complete
+    write_results(tmp_path, 5, [(1.0, 900.0), (1.0, 900.0)], schedule=(1, 20))  # another schedule, fewer runs
+    job = Job("mcts", "greedy", 5, seed=2)
+    costs = reproduce.Costs.of_cell(job, tmp_path)
+    assert (costs.schedule, costs.training, costs.evaluation, costs.runs) == ([1, 10], [20.0, 80.0], [400.0, 30.0], 2)
+    assert reproduce.Costs.of_cell(Job("mcts", "greedy", 5), tmp_path) is None  # a table of one seed
+    halfway = {"episode": 1, "episodes": 10, "evaluated": [], "schedule": [1, 10], "complete": False,
+               "evaluating": {"after_episodes": 1, "step": 250, "max_steps": 500, "episodes": 100, "ended": 50}}
+    assert job.done_fraction(halfway, costs) == pytest.approx((20 + 0.5 * 400) / 530)
+    trained = {**halfway, "episode": 5, "evaluated": [1], "evaluating": None}
+    assert job.done_fraction(trained, costs) == pytest.approx((20 + 400 + 80 * 4 / 9) / 530)
+    other = {**halfway, "schedule": [1, 5, 10]}  # not the cell's schedule: the fixed shares
+    assert job.done_fraction(other, costs) == job.done_fraction(other)
+
+
+def test_the_time_left_follows_the_cells_costs(tmp_path, monkeypatch):
+    now = [0.0]
+    monkeypatch.setattr(reproduce.time, "monotonic", lambda: now[0])
+    write_results(tmp_path, 0, [(20.0, 400.0), (80.0, 30.0)])
+    job = Job("mcts", "greedy", 5, seed=1)
+    progress = {"episode": 1, "episodes": 10, "evaluated": [], "schedule": [1, 10], "complete": False,
+                "evaluating": {"after_episodes": 1, "step": 0, "max_steps": 500, "episodes": 100, "ended": 0}}
+    (tmp_path / "mcts_greedy_5_seed1").mkdir()
+    (tmp_path / "mcts_greedy_5_seed1" / "progress.json").write_text(json.dumps({**progress, "episode": 0, "evaluating": None}))
+    monitor = Monitor([job], tmp_path)
+    (tmp_path / "mcts_greedy_5_seed1" / "progress.json").write_text(json.dumps(progress))
+    now[0] = 60.0
+    monitor.line()  # first seen moving: trained episode 1
+    progress["evaluating"] |= {"step": 250, "ended": 50}
+    (tmp_path / "mcts_greedy_5_seed1" / "progress.json").write_text(json.dumps(progress))
+    now[0] = 120.0
+    # half the evaluation after 1 (200 of the cell's 530 s) in 60 s: the other 310 s of it take 93 s
+    assert f"about {reproduce.clock(93.0)} left" in monitor.line()
+    assert monitor.paces[job.name].seconds_left() == pytest.approx(93.0)  # the fixed shares: 272 s
+
 @pytest.mark.slow
 @pytest.mark.parametrize("extra, runs", [
     ([], ["0_mcts_greedy_5", "1_handcoded_greedy_5", "2_random_greedy_5"]),

@@ -1,6 +1,7 @@
 """Run handling as a user meets it: one-line refusals that write nothing, resumes that
 keep the record, interrupts with the shell's exit codes, one TensorBoard point per step."""
 import ctypes
+import json
 import os
 import signal
 import subprocess
@@ -12,9 +13,10 @@ import pytest
 import torch
 
 from adhoc_torchrl import cli
-from adhoc_torchrl.experiment.checkpoint import Terminated, raise_pending, sigterm_as_interrupt
+from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, Terminated, raise_pending, sigterm_as_interrupt
 from adhoc_torchrl.experiment.config import compose_config
 from adhoc_torchrl.experiment.protocol import Experiment, run
+from adhoc_torchrl.experiment.switch_report import scalars
 from adhoc_torchrl.machine import available_cores, machine_line
 from adhoc_torchrl.testing.command_line import refused_in_one_line, train
 
@@ -198,8 +200,6 @@ def test_an_interrupt_exits_with_the_shells_code_and_says_how_to_resume(signum, 
 
 @pytest.mark.slow
 def test_resume_by_directory_after_sigterm_gives_the_uninterrupted_scores(tmp_path):
-    import json
-
     args = ["agent=mcts", "world=5", "planner.playouts=16", "planner.precision=fp32", "eval.episodes=6", "world.max_steps=40",
             "train.evaluate_after=[2,4]"]
     straight = subprocess_train(*args, "hydra.run.dir=straight", cwd=tmp_path)
@@ -249,6 +249,31 @@ def test_a_resumed_run_has_one_tensorboard_point_per_tag_and_step(tmp_path, monk
     points = scalar_points(tmp_path)
     assert points["train/steps"] == [1, 2, 3] and points["eval/mean"] == [2, 3]
     assert all(len(steps) == len(set(steps)) for steps in points.values()), points
+    # episode 3's seconds came through the checkpoint to the evaluation after 3
+    episode = scalars(tmp_path)["time/episode_seconds"]
+    trained = [e["training_seconds"] for e in json.loads((tmp_path / "results.json").read_text())["evaluations"]]
+    assert trained == pytest.approx([episode[1] + episode[2], episode[3]], rel=1e-5)
+
+
+def test_a_run_resumed_from_a_checkpoint_without_training_seconds_records_them_as_unknown(tmp_path, monkeypatch):
+    overrides = ("agent=mcts", "world='5'", "eval.episodes=4", "planner.playouts=8", "planner.precision=fp32",
+                 "world.max_steps=30", "train.evaluate_after=[2,3,4]", "logger.tensorboard=false")
+    original = Experiment.evaluate
+
+    def interrupted(self, after):
+        if after == 3:
+            raise KeyboardInterrupt
+        return original(self, after)
+
+    monkeypatch.setattr(Experiment, "evaluate", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run(compose_config(*overrides), tmp_path, progress=False)
+    state = torch.load(tmp_path / CHECKPOINT, weights_only=False)
+    del state["training_seconds"]  # as a checkpoint that did not keep them
+    torch.save(state, tmp_path / CHECKPOINT)
+    monkeypatch.setattr(Experiment, "evaluate", original)
+    trained = [e["training_seconds"] for e in run(compose_config(*overrides), tmp_path, progress=False)["evaluations"]]
+    assert trained[0] > 0 and trained[1] is None and trained[2] > 0  # episode 3's are lost; episode 4's are its own
 
 
 def test_an_evaluation_interrupted_half_way_resumes_where_it_stood(tmp_path, monkeypatch):
@@ -404,8 +429,6 @@ def test_the_thread_count_changes_no_number(tmp_path):
 
 
 def test_progress_json_says_how_far_the_run_and_its_evaluation_are(tmp_path, monkeypatch):
-    import json
-
     from adhoc_torchrl.experiment import protocol
 
     monkeypatch.setattr(protocol, "PROGRESS_SECONDS", 0.0)

@@ -75,6 +75,9 @@ class Experiment:
         self.episodes = self.schedule[-1] if self.agent.learns else 0
         self.episode = 0
         self.evaluations: list[dict] = []
+        # seconds of the training episodes played since the last checkpoint; None where a
+        # resumed run's checkpoint did not keep them
+        self.training_seconds: float | None = 0.0
         self.logger: TensorboardLogger | None = None
 
     # -- checkpoints -------------------------------------------------------------
@@ -84,6 +87,7 @@ class Experiment:
             "config": self.config,
             "episode": self.episode,
             "evaluations": self.evaluations,
+            "training_seconds": self.training_seconds,
             "agent": self.agent.state_dict(),
             "env_rng": self.env.rng.get_state(),
         }
@@ -94,6 +98,7 @@ class Experiment:
         self.env.rng.set_state(state["env_rng"])
         self.episode = int(state["episode"])
         self.evaluations = list(state["evaluations"])
+        self.training_seconds = state.get("training_seconds")
 
     # -- the protocol ------------------------------------------------------------
     def evaluate(self, after_episodes: int) -> dict:
@@ -259,6 +264,8 @@ class Experiment:
         """One training episode, logged and checkpointed."""
         metrics = self.train_episode()
         self.episode += 1
+        if self.training_seconds is not None:
+            self.training_seconds += metrics["time/episode_seconds"]
         if self.logger is not None:
             self.logger.log_metrics(metrics, self.episode)
         self._checkpoint()
@@ -272,17 +279,20 @@ class Experiment:
         return f"{self.cfg.agent.name} with {evaluation['team']} on {size}x{size} {when}: {Score.of(evaluation)}"
 
     def _score_checkpoint(self, after: int, announce: Callable[[str], None] | None) -> None:
-        """The evaluation of checkpoint ``after``, recorded, checkpointed and announced.
+        """The evaluation of checkpoint ``after``, recorded with the seconds of training
+        since the previous checkpoint (``training_seconds``), checkpointed and announced.
 
         An agent that learns nothing, with no team schedule, plays the same at every
         checkpoint: one evaluation (after 0 episodes) stands for them all."""
         stands_for_all = not self.agent.learns and not self.cfg.train.team_schedule
+        trained = {"training_seconds": self.training_seconds}
         if stands_for_all and self.evaluations:
-            self.evaluations.append({**self.evaluations[0], "after_episodes": after})
+            self.evaluations.append({**self.evaluations[0], "after_episodes": after, **trained})
         else:
-            self.evaluations.append({**self.evaluate(0 if stands_for_all else after), "after_episodes": after})
+            self.evaluations.append({**self.evaluate(0 if stands_for_all else after), "after_episodes": after, **trained})
             if announce is not None:
                 announce(self.describe(self.evaluations[-1]))
+        self.training_seconds = 0.0
         write_json_atomic(self.run_dir / RESULTS, self.results())
         self._checkpoint()
 

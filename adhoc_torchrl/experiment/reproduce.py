@@ -22,7 +22,9 @@ states depend on ``eval.seed`` alone, so every seed and agent is scored on the s
 
 While it runs, a line every ``--every`` seconds says how many jobs are complete, where
 the running ones are and about how long each has left, extrapolated from its own
-progress in this session. Every option and override is checked, for every job, before
+progress in this session, with each part of the job (its training to each checkpoint,
+each evaluation) weighted by what it took the cell's complete seeds in the same
+``--runs`` where they recorded it. Every option and override is checked, for every job, before
 anything is written: a bad one is refused in one line. Running the same command again
 continues: complete jobs are skipped, the others resume from their last checkpoint (an
 evaluation from its last snapshot). Once every job is complete it writes to ``--out``
@@ -51,8 +53,9 @@ from pathlib import Path
 from typing import Callable
 
 from adhoc_torchrl.cli import preflight
-from adhoc_torchrl.experiment.checkpoint import PROGRESS, CheckpointError, Terminated, sigterm_as_interrupt
+from adhoc_torchrl.experiment.checkpoint import PROGRESS, CheckpointError, Terminated, evaluated, sigterm_as_interrupt
 from adhoc_torchrl.experiment.config import ConfigError, compose_config, group_options, override_key
+from adhoc_torchrl.experiment.schedule import schedule
 from adhoc_torchrl.machine import available_cores, machine_record
 
 PROG = "python -m adhoc_torchrl.experiment.reproduce"
@@ -94,20 +97,76 @@ class Job:
         except (OSError, ValueError):  # not written yet, or being replaced
             return None
 
-    def done_fraction(self, progress: dict | None) -> float:
-        """How much of the job is done: its training episodes and its evaluations (the
-        one under way by its episodes ended and steps played), from 0 to 1."""
+    def done_fraction(self, progress: dict | None, costs: Costs | None = None) -> float:
+        """How much of the job is done, from 0 to 1: its training episodes and its
+        evaluations (the one under way by its episodes ended and steps played), each part
+        weighted by its seconds in ``costs`` where they are for this job's schedule, else
+        training as ``TRAINING_SHARE`` of the job and the evaluations alike."""
         if progress is None:
             return 0.0
         if progress["complete"]:
             return 1.0
-        evaluated = len(progress["evaluated"])
         under_way = progress.get("evaluating")
-        if under_way:  # half by the episodes ended, half by the steps played
-            evaluated += 0.5 * (under_way["ended"] / under_way["episodes"] + under_way["step"] / under_way["max_steps"])
-        evaluated /= max(len(progress["schedule"]), 1)
+        # half by the episodes ended, half by the steps played
+        partial = 0.0 if not under_way else 0.5 * (under_way["ended"] / under_way["episodes"]
+                                                   + under_way["step"] / under_way["max_steps"])
+        if costs is not None and costs.schedule == progress["schedule"] and costs.total > 0:
+            done, before = 0.0, 0
+            for after, training, evaluation in zip(costs.schedule, costs.training, costs.evaluation):
+                done += training * min(max((progress["episode"] - before) / (after - before), 0.0), 1.0)
+                before = after
+                if after in progress["evaluated"]:
+                    done += evaluation
+                elif under_way and under_way["after_episodes"] == after:
+                    done += evaluation * partial
+            return done / costs.total
+        scored = (len(progress["evaluated"]) + partial) / max(len(progress["schedule"]), 1)
         trained = progress["episode"] / max(progress["episodes"], 1)
-        return TRAINING_SHARE * trained + (1 - TRAINING_SHARE) * evaluated
+        return TRAINING_SHARE * trained + (1 - TRAINING_SHARE) * scored
+
+
+@dataclass
+class Costs:
+    """What each part of a job took the complete runs of its cell (its other seeds in the
+    same ``--runs``), in seconds, averaged over them: for each checkpoint of ``schedule``,
+    the training since the previous one and its evaluation."""
+
+    schedule: list[int]
+    training: list[float]
+    evaluation: list[float]
+    runs: int
+
+    @property
+    def total(self) -> float:
+        return sum(self.training) + sum(self.evaluation)
+
+    @classmethod
+    def of_cell(cls, job: Job, runs: Path) -> Costs | None:
+        """The costs of ``job``'s cell from its complete learning runs that recorded them
+        all (``training_seconds`` in every evaluation), for the schedule most of them
+        share; None where there are none (a table of one seed, an agent that learns
+        nothing, whose checkpoints share one evaluation, or runs that predate the record)."""
+        if job.seed is None:
+            return None
+        by_schedule: dict[tuple[int, ...], list[list[dict]]] = {}
+        for path in sorted(runs.glob(f"{job.agent}_{job.team}_{job.size}_seed*/results.json")):
+            try:
+                results = json.loads(path.read_text())
+            except (OSError, ValueError):  # being replaced
+                continue
+            evaluations = results["evaluations"]
+            planned = schedule(results["config"]["train"]["evaluate_after"])
+            recorded = all(e.get("training_seconds") is not None for e in evaluations)
+            if results["seed"] != job.seed and results["learns"] and recorded and evaluated(evaluations) == planned:
+                by_schedule.setdefault(tuple(planned), []).append(evaluations)
+        if not by_schedule:
+            return None
+        planned, complete = max(by_schedule.items(), key=lambda item: len(item[1]))
+
+        def mean(key: str) -> list[float]:
+            return [sum(run[i][key] for run in complete) / len(complete) for i in range(len(planned))]
+
+        return cls(list(planned), mean("training_seconds"), mean("seconds"), len(complete))
 
 
 @dataclass
@@ -242,7 +301,8 @@ class Pace:
 
 class Monitor:
     """Status lines: jobs complete, the running ones with how far each is and how long it
-    has left at its own pace, and how many are still to run.
+    has left at its own pace (its parts weighted by its cell's ``Costs``), and how many
+    are still to run.
 
     A job counts as running once its progress changes in this session: a job that an
     earlier session left part-way waits for its turn like one not started."""
@@ -251,12 +311,15 @@ class Monitor:
         self.jobs, self.runs = jobs, runs
         self.began = time.monotonic()
         self.progress = {j.name: j.progress(runs) for j in jobs}
+        # read once, so that a job's fractions in this session are all on one scale
+        self.costs = {j.name: Costs.of_cell(j, runs) for j in jobs if self.progress[j.name] is None
+                      or not self.progress[j.name]["complete"]}
         self.paces = {j.name: Pace(self.fraction(j)) for j in jobs}
         self.reported = {j.name for j in jobs if self.fraction(j) == 1.0}
 
     def fraction(self, job: Job) -> float | None:
         progress = self.progress[job.name]
-        return None if progress is None else job.done_fraction(progress)
+        return None if progress is None else job.done_fraction(progress, self.costs.get(job.name))
 
     def look(self) -> None:
         """Read every job's progress once."""
