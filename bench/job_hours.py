@@ -14,7 +14,8 @@ they took, not as they would alone.
 
 Prints one row per agent, team and world (runs, the median and range of job hours, the
 median hours of the evaluations) and the totals; with ``--sessions`` the wall time of the
-``reproduce*.json`` files given (each a command's sessions, as ``adhoc-reproduce`` keeps them).
+``reproduce*.json`` files given (each a command's sessions, as ``adhoc-reproduce`` keeps them):
+each command's, their sum, and the time any of them ran (commands side by side count once).
 
     PYTHONPATH=. python bench/job_hours.py results/thesis-table-seeds/runs --sessions results/thesis-table-seeds/reproduce-*.json
 """
@@ -25,7 +26,7 @@ import json
 import re
 import statistics
 from collections import defaultdict
-from datetime import datetime
+from datetime import datetime, timedelta
 from pathlib import Path
 
 LINE = re.compile(r"\[(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d),\d+\] (.*)")
@@ -65,6 +66,19 @@ def recorded_seconds(results: dict) -> float | None:
     return None if None in trained else sum(trained) + evaluation_seconds(results)
 
 
+def elapsed_seconds(sessions: list[dict]) -> float:
+    """The time any of ``sessions`` (``started``, ``seconds``) ran: their intervals' union."""
+    spans = sorted((start, start + timedelta(seconds=s["seconds"]))
+                   for s in sessions for start in [datetime.fromisoformat(s["started"])])
+    total, (begin, end) = 0.0, spans[0]
+    for start, stop in spans[1:]:
+        if start > end:
+            total += (end - begin).total_seconds()
+            begin = start
+        end = max(end, stop)
+    return total + (end - begin).total_seconds()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", type=Path, help="a directory of run directories (a sweep, or a published runs/)")
@@ -92,9 +106,12 @@ def main() -> None:
     print(f"all {sum(len(j) for j in cells.values())} runs: at least {total / 3600:.1f} job hours "
           f"({exact} runs exact, the others from their logs), {evaluated / 3600:.1f} of them evaluating")
     if args.sessions:
-        wall = [sum(s["seconds"] for s in json.loads(p.read_text())["sessions"]) for p in args.sessions]
+        sessions = [json.loads(p.read_text())["sessions"] for p in args.sessions]
+        wall = [sum(s["seconds"] for s in command) for command in sessions]
         print(f"wall time of {len(wall)} command(s): {sum(wall) / 3600:.1f} h "
               f"({', '.join(f'{p.name} {w / 3600:.1f}' for p, w in zip(args.sessions, wall))})")
+        print(f"elapsed: {elapsed_seconds([s for command in sessions for s in command]) / 3600:.1f} h "
+              f"(the time any of the commands ran)")
 
 
 if __name__ == "__main__":
