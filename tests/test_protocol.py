@@ -58,8 +58,9 @@ def test_end_to_end_run_directory(agent, tmp_path):
     tags = event_tags(tmp_path)
     assert {"eval/mean", "eval/low", "eval/high", "eval/capped", "time/eval_seconds"} <= tags
     trained = [e["training_seconds"] for e in results["evaluations"]]
-    assert trained == [0.0, 0.0] or results["learns"]
-    if results["learns"]:
+    if not results["learns"]:
+        assert trained == [0.0, 0.0]
+    else:
         assert results["trained_episodes"] == 3
         # each checkpoint's training seconds: its own episodes' as TensorBoard has them
         episode = scalars(tmp_path)["time/episode_seconds"]

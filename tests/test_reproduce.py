@@ -204,7 +204,6 @@ def test_the_status_line_estimates_each_running_job_and_counts_a_stalled_one_as_
     assert f"about {reproduce.clock(left)} left" in line and line.startswith("[0:02] 0/3 jobs complete")
 
 
-
 def write_results(runs: Path, seed: int, parts: list[tuple[float | None, float]], schedule=(1, 10), learns=True) -> None:
     """A seed's results.json with the (training seconds, evaluation seconds) of each checkpoint it reached."""
     run_dir = runs / f"mcts_greedy_5_seed{seed}"
@@ -222,6 +221,7 @@ def test_a_jobs_parts_are_weighted_by_what_they_took_its_cells_complete_seeds(tm
     write_results(tmp_path, 3, [(None, 900.0), (5.0, 900.0)])  # resumed from a checkpoint that kept no seconds
     write_results(tmp_path, 4, [(1.0, 900.0)])  # not complete
     write_results(tmp_path, 5, [(1.0, 900.0), (1.0, 900.0)], schedule=(1, 20))  # another schedule, fewer runs
+    write_results(tmp_path, 6, [(0.0, 900.0), (0.0, 900.0)], learns=False)  # one evaluation copied to both
     job = Job("mcts", "greedy", 5, seed=2)
     costs = reproduce.Costs.of_cell(job, tmp_path)
     assert (costs.schedule, costs.training, costs.evaluation, costs.runs) == ([1, 10], [20.0, 80.0], [400.0, 30.0], 2)
@@ -254,6 +254,7 @@ def test_the_time_left_follows_the_cells_costs(tmp_path, monkeypatch):
     # half the evaluation after 1 (200 of the cell's 530 s) in 60 s: the other 310 s of it take 93 s
     assert f"about {reproduce.clock(93.0)} left" in monitor.line()
     assert monitor.paces[job.name].seconds_left() == pytest.approx(93.0)  # the fixed shares: 272 s
+
 
 @pytest.mark.slow
 @pytest.mark.parametrize("extra, runs", [
