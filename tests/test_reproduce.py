@@ -85,7 +85,15 @@ def test_one_seed_is_the_whole_table_in_one_sweep_with_the_run_directories_of_on
     assert [reproduce.sweep_arguments(args, sweep) for sweep in reproduce.sweeps(args)] == [[
         "-m", "agent=mcts,mcts_plus,mcts_true_team,plastic_nn,dqn,plastic,random,handcoded", "world=20,10,5", "team=greedy,aware",
         "seed=4", "hydra.sweep.dir=runs", "hydra/launcher=parallel", "hydra.launcher.n_jobs=2"]]
-    assert reproduce.parse(["--seeds", "4"]).seeds == [4] and reproduce.parse([]).seeds == [0]
+    assert reproduce.parse([]).seeds == [0] and not reproduce.parse([]).seeded
+
+
+def test_seeds_of_one_seed_name_it_in_the_run_directories_so_a_table_of_seeds_can_grow_by_one():
+    args = reproduce.parse(["--runs", "runs", "--jobs", "1", "--seeds", "4", "--agents", "mcts", "--sizes", "5",
+                            "--teams", "greedy"])
+    [sweep] = reproduce.sweeps(args)
+    assert args.seeds == [4] and f"hydra.sweep.subdir={reproduce.SEEDED_SUBDIR}" in reproduce.sweep_arguments(args, sweep)
+    assert [job.name for job in reproduce.sweep_jobs(args, sweep)] == ["mcts greedy 5 seed 4"]
 
 
 def test_seeds_per_size_and_one_seed_agents_are_sweeps_of_their_own_the_costliest_first():

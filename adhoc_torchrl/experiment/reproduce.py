@@ -65,14 +65,14 @@ SIZES = (20, 10, 5)
 TRAINING_SHARE = 0.3  # the share of a learning job's progress its training stands for; its evaluations the rest
 FINISHED_SECONDS = 10.0  # how often the monitor looks for finished jobs (a glob and a read per job)
 OVERRIDE = re.compile(r"[~+]*[A-Za-z_][\w./-]*=")  # a Hydra override's start (``--seeds-at``'s SIZE=COUNT is not one)
-# a run's directory, several seeds; no job number, so that a job keeps its directory when the table
+# a run's directory in a table of seeds (``--seeds``); no job number, so that a job keeps its directory when the table
 # grows (another agent or seed moves the job numbers of the sweeps)
 SEEDED_SUBDIR = "${agent.name}_${team.name}_${world.size}_seed${seed}"
 
 
 class Job:
     """One run of the table: an (agent, team, world) cell with one training seed. ``seed``
-    is None in a table of one seed, whose run directories do not name it."""
+    is None in the table of one seed (``--seed``), whose run directories do not name it."""
 
     def __init__(self, agent: str, team: str, size: int, seed: int | None = None):
         self.agent, self.team, self.size, self.seed = agent, team, size, seed
@@ -82,8 +82,8 @@ class Job:
         return f"{self.agent} {self.team} {self.size}" + ("" if self.seed is None else f" seed {self.seed}")
 
     def directory(self, runs: Path) -> Path | None:
-        """The job's run directory (``<num>_<agent>_<team>_<size>``, or in a table of several
-        seeds ``<agent>_<team>_<size>_seed<seed>``: ``SEEDED_SUBDIR``), once Hydra made it."""
+        """The job's run directory (``<num>_<agent>_<team>_<size>``, or in a table of
+        ``--seeds`` ``<agent>_<team>_<size>_seed<seed>``: ``SEEDED_SUBDIR``), once Hydra made it."""
         if self.seed is not None:
             seeded = runs / f"{self.agent}_{self.team}_{self.size}_seed{self.seed}"
             return seeded if seeded.is_dir() else None
@@ -212,20 +212,19 @@ def sweeps(args: argparse.Namespace) -> list[Sweep]:
 
 def sweep_jobs(args: argparse.Namespace, sweep: Sweep) -> list[Job]:
     """The sweep's jobs in the order its sweep runs them (agents slowest, seeds fastest)."""
-    seeded = len(args.seeds) > 1
-    return [Job(agent, team, size, seed if seeded else None)
+    return [Job(agent, team, size, seed if args.seeded else None)
             for agent, size, team, seed in itertools.product(sweep.agents, sweep.sizes, args.teams, sweep.seeds)]
 
 
 def sweep_arguments(args: argparse.Namespace, sweep: Sweep) -> list[str]:
     """The sweep's command line, as ``adhoc-train -m`` takes it; agents vary slowest,
-    so the costliest jobs start first. A table of several seeds names each run's seed in
+    so the costliest jobs start first. A table of ``--seeds`` names each run's seed in
     its directory; a sweep of the learning curves adds their checkpoints to the table's."""
     arguments = [
         "-m", f"agent={','.join(sweep.agents)}", f"world={','.join(map(str, sweep.sizes))}", f"team={','.join(args.teams)}",
         f"seed={','.join(map(str, sweep.seeds))}", f"hydra.sweep.dir={args.runs}",
     ]
-    if len(args.seeds) > 1:
+    if args.seeded:
         arguments.append(f"hydra.sweep.subdir={SEEDED_SUBDIR}")
     if args.jobs > 1:
         arguments += ["hydra/launcher=parallel", f"hydra.launcher.n_jobs={args.jobs}"]
@@ -391,7 +390,7 @@ def publish(args: argparse.Namespace, jobs: list[Job], sessions: Sessions, comma
         raise SystemExit("error: the report could not be written")
     table = {
         "command": command,
-        **({"seed": args.seeds[0]} if len(args.seeds) == 1 else {}),
+        **({} if args.seeded else {"seed": args.seeds[0]}),
         "seeds": args.seeds,
         "seeds_at": {str(size): count for size, count in args.seeds_at.items()},
         "one_seed": args.one_seed,
@@ -513,7 +512,7 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--seed", type=checked("--seed", int, "an integer >= 0", lambda n: n >= 0), default=None,
                         help="the training seed of every job (default 0); --seeds for several")
     parser.add_argument("--seeds", nargs="+", type=checked("--seeds", int, "integers >= 0", lambda n: n >= 0),
-                        help="training seeds: every job runs with each")
+                        help="training seeds: every job runs with each, its directory naming the seed (one seed too)")
     parser.add_argument("--seeds-at", nargs="+", default=[], metavar="SIZE=COUNT",
                         help="at world SIZE, only the first COUNT of --seeds")
     parser.add_argument("--one-seed", nargs="+", default=[], metavar="AGENT",
@@ -536,6 +535,7 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     check_choices("--sizes", args.sizes, "world")
     args.sizes = [int(size) for size in args.sizes]  # the world configs are named by their size
     check_choices("--one-seed", args.one_seed, "agent")
+    args.seeded = args.seeds is not None  # --seeds, even of one seed, names each run's seed in its directory
     args.seeds, args.seeds_at = seeds_option(args)
     curve_option(args)
     bad = [o for o in args.overrides if "=" not in o or o.startswith(("agent=", "team=", "world=", "seed=", "hydra."))]
