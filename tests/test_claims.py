@@ -98,9 +98,14 @@ def test_the_goals_are_met_or_not_where_their_intervals_say(table):
     verdict_f, rows_f = claims.goal_f(data, seed=0, reps=500)
     assert [r.rsplit("|", 2)[-2].strip() for r in rows_f[2:]] == ["not met", "met"]
     assert "| +10.00 [" in rows_f[2] and "| -2.00 [" in rows_f[3]
-    # level is met too: the goal is "within noise", not "ahead"
+    verdict_g, rows_g = claims.goal_g(data, seed=0, reps=500)
+    assert [r.rsplit("|", 2)[-2].strip() for r in rows_g[2:]] == ["not met", "met"]
+    assert "| +5.00 [" in rows_g[2] and "| -7.00 [" in rows_g[3]
+    # level is met too: the goal is "within noise", not "ahead"; ahead of mcts is not shown where level
     data[("mcts_plus", "aware", 5, 200)] = data[("plastic", "aware", 5, 200)][:3]
     assert claims.goal_e(data, seed=0, reps=500)[0] == "met in all 2 cells"
+    data[("mcts_plus", "aware", 5, 200)] = [19.0, 20.0, 21.0]
+    assert claims.goal_g(data, seed=0, reps=500)[0] == "not shown as a whole: met in 1, not shown in 1 of 2 cells"
 
 
 def test_a_claim_over_its_cells():
@@ -113,7 +118,7 @@ def test_a_claim_over_its_cells():
 def test_the_command_writes_every_claim(table, switch, capsys):
     assert claims.main([str(table), "--switch", str(switch), "--out", str(table / "out")]) == 0
     text = (table / "out" / "claims.md").read_text()
-    assert text.count("\n## ") == 6 and "| (d) the modelled task is reused" in text and "| (f) mcts_plus learns" in text
+    assert text.count("\n## ") == 7 and "| (g) mcts_plus ahead of mcts" in text and "| (d) the modelled task is reused" in text and "| (f) mcts_plus learns" in text
     assert claims.main([str(table), "--out", str(table / "alone")]) == 0  # no switch runs: (d) says so
     assert "No cell has every run this test needs." in (table / "alone" / "claims.md").read_text()
 

@@ -27,12 +27,14 @@ where it separates the other way, and is "not shown" otherwise.
   shown.
 
 Beside the claims, the goals set for ``mcts_plus``, the better learned agent
-(docs/learning.md), tested the same way:
+(docs/learning.md), and its standing against ``mcts``, tested the same way:
 
 - (e) after ``FINAL`` episodes ``mcts_plus`` is within noise of ``plastic``: the interval
   of ``mcts_plus - plastic`` holds 0 (met), else it is above (not met) or below (met: ahead).
 - (f) after ``EARLY`` episodes ``mcts_plus`` is at or below ``mcts`` after ``FINAL``: the
   interval of the difference does not lie above 0.
+- (g) after ``FINAL`` episodes ``mcts_plus`` is ahead of ``mcts``: the interval of
+  ``mcts_plus - mcts`` lies below 0 (met), above it (not met), or holds it (not shown).
 
 Writes ``claims.md``: a summary row per claim and goal, then each one's table.
 """
@@ -40,6 +42,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from adhoc_torchrl.experiment import report, switch_report
@@ -170,11 +173,10 @@ def claim_d(runs: list[dict], seed: int, reps: int) -> tuple[str, list[str]]:
     return (f"{first} at the first shared k" if first else f"{NOT_SHOWN} (no mcts and dqn switch runs)"), lines
 
 
-def _not_above(data: dict[tuple, list[float]], ours: tuple[str, int], theirs: tuple[str, int], seed: int,
-               reps: int) -> tuple[str, list[str]]:
-    """A goal met in each cell where the interval of ``ours - theirs`` (each an (agent,
-    checkpoint)) does not lie above 0: ours takes no more steps than theirs, as far as the
-    runs can tell."""
+def _compare(data: dict[tuple, list[float]], ours: tuple[str, int], theirs: tuple[str, int], seed: int, reps: int,
+             verdict_of: Callable[[Estimate], str]) -> tuple[str, list[str]]:
+    """A goal's verdict in each cell from the interval of ``ours - theirs`` (each an
+    (agent, checkpoint)), with the table of both means and the difference."""
     (a, a_after), (b, b_after) = ours, theirs
     lines = [f"| team | world | {a} after {a_after} | {b} after {b_after} | difference | verdict |",
              "| --- | ---: | ---: | ---: | ---: | --- |"]
@@ -182,18 +184,32 @@ def _not_above(data: dict[tuple, list[float]], ours: tuple[str, int], theirs: tu
     for team, world in _cells(data, [ours, theirs]):
         x, y = data[(a, team, world, a_after)], data[(b, team, world, b_after)]
         d = contrast([x, y], [1.0, -1.0], seed, reps)
-        verdicts.append(NOT_MET if d.low > 0 else MET)
+        verdicts.append(verdict_of(d))
         lines.append(f"| {team} | {world} | {sum(x) / len(x):.2f} (n = {len(x)}) | {sum(y) / len(y):.2f} | "
                      f"{_e(d)} | {verdicts[-1]} |")
     return overall(verdicts), lines
 
 
+def _not_above(d: Estimate) -> str:
+    """Met where ours takes no more steps than theirs, as far as the runs can tell."""
+    return NOT_MET if d.low > 0 else MET
+
+
+def _below(d: Estimate) -> str:
+    """Met where ours takes fewer steps than theirs beyond noise; not shown where the interval holds 0."""
+    return MET if d.high < 0 else NOT_MET if d.low > 0 else NOT_SHOWN
+
+
 def goal_e(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
-    return _not_above(data, ("mcts_plus", FINAL), ("plastic", FINAL), seed, reps)
+    return _compare(data, ("mcts_plus", FINAL), ("plastic", FINAL), seed, reps, _not_above)
 
 
 def goal_f(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
-    return _not_above(data, ("mcts_plus", EARLY), ("mcts", FINAL), seed, reps)
+    return _compare(data, ("mcts_plus", EARLY), ("mcts", FINAL), seed, reps, _not_above)
+
+
+def goal_g(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
+    return _compare(data, ("mcts_plus", FINAL), ("mcts", FINAL), seed, reps, _below)
 
 
 TESTS = {
@@ -210,6 +226,8 @@ GOALS = {
     "(f) mcts_plus learns faster than mcts": (
         f"mcts_plus after {EARLY} episodes at or below mcts after {FINAL}: the interval of the difference not above 0",
         goal_f),
+    "(g) mcts_plus ahead of mcts": (
+        f"after {FINAL} episodes, the interval of mcts_plus - mcts lies below 0", goal_g),
 }
 SWITCH_TEST = ("(d) the modelled task is reused when the team changes, which DQN cannot do",
                "k episodes after the switch, mcts's gain over a fresh mcts above 0 and above dqn's")
