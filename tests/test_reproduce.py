@@ -173,6 +173,9 @@ def test_several_seeds_run_apart_are_published_and_a_lost_run_is_run_again(tmp_p
     out = capsys.readouterr().out
     assert "3 already complete" in out and "done: random greedy 5 seed 2:" in out and "seed 1:" not in out
     assert (tmp_path / "runs" / "random_greedy_5_seed0" / "results.json").read_bytes() == kept
+    grown_table = json.loads((tmp_path / "out" / "table.json").read_text())
+    assert "--seeds 0 1 --" in table["command"] and "--seeds 0 1 2 --" in grown_table["command"]
+    assert [s["command"] for s in grown_table["sessions"]] == [table["command"]] * 2 + [grown_table["command"]]
 
 
 def test_time_left_is_the_jobs_own_pace_since_it_first_moved():

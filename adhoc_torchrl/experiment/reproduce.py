@@ -240,12 +240,15 @@ SESSIONS = "reproduce.json"
 
 class Sessions:
     """The wall time of every session this table ran in (``<runs>/reproduce.json``),
-    kept up to date while it runs, so that a session that is killed still counts."""
+    kept up to date while it runs, so that a session that is killed still counts. Each
+    session names its command: a table grows by other commands in the same ``--runs``
+    (more seeds, more agents), and its wall time is all of theirs."""
 
     def __init__(self, runs: Path, command: str):
         self.path = runs / SESSIONS
-        self.state = json.loads(self.path.read_text()) if self.path.exists() else {"command": command, "sessions": []}
-        self.state["sessions"].append({"started": datetime.now(timezone.utc).isoformat(timespec="seconds"), "seconds": 0.0})
+        self.state = json.loads(self.path.read_text()) if self.path.exists() else {"sessions": []}
+        self.state["sessions"].append({"started": datetime.now(timezone.utc).isoformat(timespec="seconds"), "seconds": 0.0,
+                                       "command": command})
         self.began = time.monotonic()
 
     def tick(self) -> None:
