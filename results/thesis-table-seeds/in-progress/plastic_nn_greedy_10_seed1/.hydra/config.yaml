@@ -25,6 +25,7 @@ planner:
   c: 10.0
   width: 8
   rollout: random
+  rollout_epsilon: 0.0
   root: uct
   value_weight: 0.0
   parallel_batch: 1024
@@ -36,6 +37,7 @@ learner:
   teammate_model: shared
   teammate_inputs: thesis
   hidden: 128
+  prey_hidden: 0
   lr: 0.001
   lr_decay: 0
   batch_size: 64
