@@ -108,6 +108,18 @@ def test_the_goals_are_met_or_not_where_their_intervals_say(table):
     assert claims.goal_g(data, seed=0, reps=500)[0] == "not shown as a whole: met in 1, not shown in 1 of 2 cells"
 
 
+def test_a_verdict_needs_the_t_interval_to_separate_too(table):
+    """Three seeds each whose ranges do not meet: every bootstrap resample of the difference
+    lies below 0, but with three seeds the t-interval holds 0, so the verdict is not shown."""
+    data = claims.samples(collect(table))
+    data[("mcts_plus", "greedy", 5, 200)], data[("mcts", "greedy", 5, 200)] = [16.0, 20.0, 24.0], [24.5, 28.5, 32.5]
+    d = claims.contrast_with_t([data[("mcts_plus", "greedy", 5, 200)], data[("mcts", "greedy", 5, 200)]], [1.0, -1.0], 0, 500)
+    assert d.bootstrap.high < 0 < d.t.high and (d.low, d.high) == (d.t.low, d.t.high)
+    rows = claims.goal_g(data, seed=0, reps=500)[1]
+    assert rows[3].startswith("| greedy | 5 |") and rows[3].endswith("| not shown |")
+    assert f"| {d} |" in rows[3] and " t [" in str(d)
+
+
 def test_a_claim_over_its_cells():
     assert claims.overall(["held", "held"]) == "held in all 2 cells"
     assert claims.overall(["not held"] * 3) == "not held in all 3 cells"

@@ -35,7 +35,7 @@ def test_seeds_of_one_config_are_aggregated_and_kept_apart_in_the_csv(tmp_path):
     assert rows[0].split(",")[-1] == "kind"
     seeds = [r.split(",")[4] for r in rows[1:] if r.endswith(",seed")]
     assert sorted(seeds) == ["0", "0", "1", "1"]  # a row per seed and checkpoint
-    assert sorted(r.rsplit(",", 1)[1] for r in rows[1:] if not r.endswith(",seed")) == ["iqm", "iqm", "mean", "mean"]
+    assert sorted(r.rsplit(",", 1)[1] for r in rows[1:] if not r.endswith(",seed")) == ["iqm", "iqm", "mean", "mean", "t", "t"]
     table = (tmp_path / "report.md").read_text().split("## Across seeds")[0]  # the thesis's table
     body = [line for line in table.splitlines() if line.startswith("| greedy")]
     assert len(body) == 1  # one experiment: one row

@@ -77,6 +77,9 @@ def test_normalised_scores_put_random_at_0_and_plastic_at_1_and_aggregate_as_rli
     tasks = [np.array([(50.0 - m[0]) / 40.0 for m in MCTS])] * 2
     iqm, mean = metrics.aggregate_iqm(np.concatenate(tasks)), np.mean([t.mean() for t in tasks])
     assert f"| mcts | 1 | 2 | 10 | {iqm:.2f} [" in table and f"] | {mean:.2f} [" in table.split("| mcts | 1 | 2 | 10 |")[1]
+    both = np.concatenate(tasks)  # the two tasks' means' mean: Welch's interval of weights 1/2, 1/2
+    t_low, t_high = stats.t.interval(0.95, 2 * len(MCTS) - 2, loc=mean, scale=np.std(both[:5], ddof=1) / np.sqrt(10))
+    assert f"| {mean:.2f} [" in table and f"| [{t_low:.2f}, {t_high:.2f}] |" in table.split("| mcts | 1 | 2 | 10 |")[1].splitlines()[0]
     estimate = statistics.aggregate(tasks, seed=0)
     assert estimate["iqm"].point == pytest.approx(iqm) and estimate["mean"].point == pytest.approx(mean)
     assert estimate["iqm"].low <= iqm <= estimate["iqm"].high
@@ -105,10 +108,46 @@ def test_a_difference_of_means_has_the_bootstrap_interval_of_two_independent_set
     assert gain.point == pytest.approx(np.mean(y) - np.mean(x)) and gain.n == 5
     # each set resampled on its own: about the normal interval of the two means' plug-in variances
     half = 1.96 * np.sqrt(np.var(x) / len(x) + np.var(y) / len(y))
-    assert (gain.high - gain.low) / 2 == pytest.approx(half, rel=0.2)
+    assert (gain.bootstrap.high - gain.bootstrap.low) / 2 == pytest.approx(half, rel=0.2)
+    welch = stats.ttest_ind(y, x, equal_var=False).confidence_interval(0.95)
+    assert (gain.t.low, gain.t.high) == pytest.approx((welch.low, welch.high))
+    assert (gain.low, gain.high) == (min(gain.bootstrap.low, gain.t.low), max(gain.bootstrap.high, gain.t.high))
+    assert statistics.difference([1.0], y, seed=0).t is None  # one run: its spread unknown, no t-interval
     assert gain.low > 0 and statistics.difference(y, x, seed=0).high < 0
     same = statistics.difference(x, x, seed=0)
     assert same.point == 0 and same.low < 0 < same.high
+
+
+def test_a_cell_s_mean_has_student_s_t_interval_across_its_seeds(tmp_path):
+    write_table(tmp_path)
+    assert report([str(tmp_path)]) == 0
+    rows = aggregate_rows(tmp_path)
+    for c, after in enumerate((1, 50)):
+        means = np.array([m[c] for m in MCTS])
+        low, high = stats.t.interval(0.95, len(means) - 1, loc=means.mean(), scale=stats.sem(means))
+        row = rows[("mcts", "greedy", after, "t")]
+        assert (float(row["mean"]), float(row["low"]), float(row["high"])) == pytest.approx((means.mean(), low, high))
+        assert float(row["low"]) < float(rows[("mcts", "greedy", after, "mean")]["low"])  # wider than the bootstrap's
+
+
+def test_a_contrast_s_t_interval_is_welch_s():
+    x, y = [10.0, 14.0, 9.0], [20.0, 18.0, 25.0, 21.0, 19.0, 30.0]
+    e = statistics.t_interval([y, x], [1.0, -1.0])
+    welch = stats.ttest_ind(y, x, equal_var=False).confidence_interval(0.95)
+    assert (e.point, e.low, e.high, e.n) == pytest.approx((np.mean(y) - np.mean(x), welch.low, welch.high, 3))
+    assert statistics.t_interval([[4.0, 4.0], [1.0, 1.0, 1.0]], [1.0, -1.0]) == statistics.Estimate(3.0, 3.0, 3.0, 2)
+    with pytest.raises(ValueError, match="a set of 1 run has no spread"):
+        statistics.t_interval([[4.0], x], [1.0, -1.0])
+
+
+def test_a_weighted_contrast_s_t_interval_covers_its_value_95_times_in_100():
+    """Three sets of three normal runs with unequal spreads, weights 1, -2, 1 (claim (b)'s
+    excess): the share of intervals that hold the true contrast, 0, over 4000 draws."""
+    rng = np.random.default_rng(0)
+    hits = sum(e.low <= 0 <= e.high for e in (
+        statistics.t_interval([list(rng.normal(0, sd, 3)) for sd in (1.0, 0.5, 2.0)], [1.0, -2.0, 1.0])
+        for _ in range(4000)))
+    assert 0.93 < hits / 4000 < 0.975  # the bootstrap's (statistics.contrast) about 0.84 on the same draws
 
 
 def test_the_bootstrap_is_seeded_same_results_same_report(tmp_path):
@@ -154,9 +193,9 @@ def test_the_final_table_has_an_agent_a_row_and_a_task_a_column_with_the_across_
     assert header == "| agent | greedy 5x5 | aware 10x10 |" and rule == "| --- | ---: | ---: |"
     assert [row.split(" | ")[0] for row in rows] == ["| `mcts`", "| `plastic`", "| `dqn`", "| `random`"]
     by_agent = {row.split(" | ")[0][2:]: row.split(" | ")[1:] for row in rows}
-    per_cell = {(line.split(" | ")[0][2:], line.split(" | ")[2]): line.split(" | ")[6]
+    per_cell = {(line.split(" | ")[0][2:], line.split(" | ")[2]): line.split(" | ")[6].split(" [")[0] + " " + line.split(" | ")[7]
                 for line in text.split("### Per cell and checkpoint")[1].split("Learning curves")[0].splitlines()
-                if " | 50 | " in line}
+                if " | 50 | " in line}  # the mean, then its t-interval
     assert by_agent["`mcts`"][0] == per_cell[("greedy", "mcts")]  # the same estimate as the table below
     assert by_agent["`dqn`"][0] == per_cell[("greedy", "dqn")] + " (3 seeds)"  # fewer seeds than mcts's five
     assert by_agent["`plastic`"][0] == "6.00 [4.00, 8.00]"  # one run: its own t-interval, no seed count

@@ -2,12 +2,15 @@
 
     python -m adhoc_torchrl.experiment.claims TABLE_DIR [--switch DIR ...] [--out DIR]
 
-Each claim is a contrast of mean steps to capture (lower is better) with a bootstrap CI
-(``statistics.contrast``): a learning agent's sample is its seeds' means, so its interval
+Each claim is a contrast of mean steps to capture (lower is better) with two intervals:
+rliable's bootstrap CI (``statistics.contrast``) and Welch's t-interval
+(``statistics.t_interval``), which keeps its coverage at the table's 3-5 seeds where the
+bootstrap's is short of it. A learning agent's sample is its seeds' means, so its interval
 is across training runs; an agent that learns nothing runs one seed and its sample is that
 run's evaluation episodes. A cell whose learning agent has one seed gives no verdict. A
-claim holds in a cell only where its interval separates as the test below says, fails
-where it separates the other way, and is "not shown" otherwise.
+claim holds in a cell only where both intervals separate as the test below says (the
+verdict reads the span of the two), fails where both separate the other way, and is "not
+shown" otherwise.
 
 - (a) ``mcts`` is comparable to ``plastic``: after ``FINAL`` episodes, the interval of
   ``mcts - plastic`` lies within ``MARGIN`` of ``plastic``'s mean steps either side.
@@ -46,7 +49,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from adhoc_torchrl.experiment import report, switch_report
-from adhoc_torchrl.experiment.statistics import CONFIDENCE, REPS, Estimate, contrast
+from adhoc_torchrl.experiment.statistics import CONFIDENCE, REPS, Contrast, contrast_with_t
 
 FINAL, EARLY = 200, 50  # the table's last checkpoint, and the one (c) holds dqn's last against
 MARGIN = 0.10  # (a): "comparable" is within this share of plastic's mean steps
@@ -95,21 +98,17 @@ def _cells(data: dict[tuple, list[float]], agents: list[tuple[str, int]]) -> lis
     return sorted(c for c in found if all((a, *c, after) in data for a, after in agents))
 
 
-def _e(e: Estimate) -> str:
-    return f"{e.point:+.2f} [{e.low:+.2f}, {e.high:+.2f}]"
-
-
 def claim_a(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
     lines = ["| team | world | mcts | plastic | mcts - plastic | margin | verdict |", "| --- | ---: | ---: | ---: | ---: | ---: | --- |"]
     verdicts = []
     for team, world in _cells(data, [("mcts", FINAL), ("plastic", FINAL)]):
         mcts, plastic = data[("mcts", team, world, FINAL)], data[("plastic", team, world, FINAL)]
-        d = contrast([mcts, plastic], [1.0, -1.0], seed, reps)
+        d = contrast_with_t([mcts, plastic], [1.0, -1.0], seed, reps)
         margin = MARGIN * sum(plastic) / len(plastic)
         verdict = HELD if -margin < d.low and d.high < margin else FAILED if d.low > margin or d.high < -margin else NOT_SHOWN
         verdicts.append(verdict)
         lines.append(f"| {team} | {world} | {sum(mcts) / len(mcts):.2f} (n = {len(mcts)}) | {sum(plastic) / len(plastic):.2f} | "
-                     f"{_e(d)} | ±{margin:.2f} | {verdict} |")
+                     f"{d} | ±{margin:.2f} | {verdict} |")
     return overall(verdicts), lines
 
 
@@ -123,15 +122,15 @@ def claim_b(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, 
     for team, world in _cells(data, [(a, FINAL) for a in agents]):
         p, nn, tt, m = (data[(a, team, world, FINAL)] for a in agents)
         paths = [
-            [contrast([m, tt], [1, -1], seed, reps), contrast([tt, p], [1, -1], seed, reps),
-             contrast([m, tt, p], [1, -2, 1], seed, reps)],
-            [contrast([nn, p], [1, -1], seed, reps), contrast([m, nn], [1, -1], seed, reps),
-             contrast([nn, p, m], [2, -1, -1], seed, reps)],
+            [contrast_with_t([m, tt], [1, -1], seed, reps), contrast_with_t([tt, p], [1, -1], seed, reps),
+             contrast_with_t([m, tt, p], [1, -2, 1], seed, reps)],
+            [contrast_with_t([nn, p], [1, -1], seed, reps), contrast_with_t([m, nn], [1, -1], seed, reps),
+             contrast_with_t([nn, p, m], [2, -1, -1], seed, reps)],
         ]
         excess = [path[2] for path in paths]
         verdict = HELD if all(e.low > 0 for e in excess) else FAILED if all(e.high < 0 for e in excess) else NOT_SHOWN
         verdicts.append(verdict)
-        lines.append(f"| {team} | {world} | " + " | ".join(_e(e) for path in paths for e in path) + f" | {verdict} |")
+        lines.append(f"| {team} | {world} | " + " | ".join(str(e) for path in paths for e in path) + f" | {verdict} |")
     return overall(verdicts), lines
 
 
@@ -142,11 +141,11 @@ def claim_c(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, 
     for team, world in _cells(data, [("dqn", FINAL), ("mcts", EARLY), ("mcts", FINAL)]):
         dqn, early, final = (data[key] for key in (("dqn", team, world, FINAL), ("mcts", team, world, EARLY),
                                                     ("mcts", team, world, FINAL)))
-        late = contrast([dqn, early], [1, -1], seed, reps)
+        late = contrast_with_t([dqn, early], [1, -1], seed, reps)
         verdict = HELD if late.low > 0 else FAILED if late.high < 0 else NOT_SHOWN
         verdicts.append(verdict)
-        lines.append(f"| {team} | {world} | {sum(dqn) / len(dqn):.2f} | {sum(early) / len(early):.2f} | {_e(late)} | "
-                     f"{sum(final) / len(final):.2f} | {_e(contrast([dqn, final], [1, -1], seed, reps))} | {verdict} |")
+        lines.append(f"| {team} | {world} | {sum(dqn) / len(dqn):.2f} | {sum(early) / len(early):.2f} | {late} | "
+                     f"{sum(final) / len(final):.2f} | {contrast_with_t([dqn, final], [1, -1], seed, reps)} | {verdict} |")
     return overall(verdicts), lines
 
 
@@ -160,21 +159,21 @@ def claim_d(runs: list[dict], seed: int, reps: int) -> tuple[str, list[str]]:
         if agent != "mcts" or other is None:
             continue
         mine = rows[(agent, world, switch, k)]
-        if min(mine["gain"].n, other["gain"].n) < 2:  # a gain's n is its smaller set's
-            verdict, beyond = NOT_SHOWN + " (one seed)", None
+        gain = mine["gain"]
+        if min(gain.n, other["gain"].n) < 2:  # a gain's n is its smaller set's
+            verdict, beyond = NOT_SHOWN + " (one seed)", "-"
         else:
-            beyond = contrast([mine["fresh_runs"], mine["switched_runs"], other["fresh_runs"], other["switched_runs"]],
-                              [1, -1, -1, 1], seed, reps)
-            gain = mine["gain"]
-            verdict = HELD if gain.low > 0 and beyond.low > 0 else FAILED if gain.high < 0 or beyond.high < 0 else NOT_SHOWN
+            excess = contrast_with_t([mine["fresh_runs"], mine["switched_runs"], other["fresh_runs"],
+                                      other["switched_runs"]], [1, -1, -1, 1], seed, reps)
+            verdict = HELD if gain.low > 0 and excess.low > 0 else FAILED if gain.high < 0 or excess.high < 0 else NOT_SHOWN
+            beyond = str(excess)
         first = first or verdict
-        lines.append(f"| {world} | {switch} | {k} | {_e(mine['gain'])} | {_e(other['gain'])} | "
-                     f"{'-' if beyond is None else _e(beyond)} | {verdict} |")
+        lines.append(f"| {world} | {switch} | {k} | {gain} | {other['gain']} | {beyond} | {verdict} |")
     return (f"{first} at the first shared k" if first else f"{NOT_SHOWN} (no mcts and dqn switch runs)"), lines
 
 
 def _compare(data: dict[tuple, list[float]], ours: tuple[str, int], theirs: tuple[str, int], seed: int, reps: int,
-             verdict_of: Callable[[Estimate], str]) -> tuple[str, list[str]]:
+             verdict_of: Callable[[Contrast], str]) -> tuple[str, list[str]]:
     """A goal's verdict in each cell from the interval of ``ours - theirs`` (each an
     (agent, checkpoint)), with the table of both means and the difference."""
     (a, a_after), (b, b_after) = ours, theirs
@@ -183,19 +182,19 @@ def _compare(data: dict[tuple, list[float]], ours: tuple[str, int], theirs: tupl
     verdicts = []
     for team, world in _cells(data, [ours, theirs]):
         x, y = data[(a, team, world, a_after)], data[(b, team, world, b_after)]
-        d = contrast([x, y], [1.0, -1.0], seed, reps)
+        d = contrast_with_t([x, y], [1.0, -1.0], seed, reps)
         verdicts.append(verdict_of(d))
         lines.append(f"| {team} | {world} | {sum(x) / len(x):.2f} (n = {len(x)}) | {sum(y) / len(y):.2f} | "
-                     f"{_e(d)} | {verdicts[-1]} |")
+                     f"{d} | {verdicts[-1]} |")
     return overall(verdicts), lines
 
 
-def _not_above(d: Estimate) -> str:
+def _not_above(d: Contrast) -> str:
     """Met where ours takes no more steps than theirs, as far as the runs can tell."""
     return NOT_MET if d.low > 0 else MET
 
 
-def _below(d: Estimate) -> str:
+def _below(d: Contrast) -> str:
     """Met where ours takes fewer steps than theirs beyond noise; not shown where the interval holds 0."""
     return MET if d.high < 0 else NOT_MET if d.low > 0 else NOT_SHOWN
 
@@ -244,7 +243,8 @@ def write(table: Path, switch_dirs: list[Path], seed: int = 0, reps: int = REPS)
     out += [f"| {claim} | {test} | {verdict} |" for claim, test, verdict, _ in answers]
     for claim, test, verdict, lines in answers:
         rows = lines if len(lines) > 2 else ["No cell has every run this test needs."]
-        out += ["", f"## {claim}", "", f"Test: {test}. {level} bootstrap CIs ({reps} resamples); verdict: {verdict}.", "",
+        out += ["", f"## {claim}", "", f"Test: {test}. Each contrast: its {level} bootstrap CI ({reps} resamples), then "
+                f"its {level} t-interval (t); decided only where both separate. Verdict: {verdict}.", "",
                 *rows]
     return "\n".join(out) + "\n"
 

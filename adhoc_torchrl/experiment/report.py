@@ -40,7 +40,7 @@ COLOURS = {"mcts": "#1f77b4", "mcts_plus": "#aec7e8", "mcts_true_team": "#17becf
            "plastic": "#ff7f0e", "plastic_nn": "#2ca02c", "dqn": "#d62728", "handcoded": "#7f7f7f", "random": "#8c564b"}
 HATCHES = ["", "//", "..", "xx"]
 COLUMNS = ["agent", "team", "world", "variant", "seed", "after_episodes", "mean", "low", "high", "capped", "episodes",
-           "confidence", "kind"]  # kind: "seed" (a run's own t-interval), "mean" or "iqm" (across seeds, bootstrap CI)
+           "confidence", "kind"]  # kind: "seed" (a run's own t-interval), "mean" or "iqm" (across seeds, bootstrap CI), "t" (the mean across seeds, t-interval)
 NOT_THE_EXPERIMENT = ("seed", "threads", "logger.", "eval.truth_")  # what may differ between the seeds of one experiment
 
 

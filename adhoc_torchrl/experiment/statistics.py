@@ -3,6 +3,15 @@ the interquartile mean (IQM) across seeds of each seed's mean steps to capture, 
 normalised between ``random`` (0) and ``plastic`` (1) aggregated across cells, and the
 probability that one agent improves on another, each with a stratified bootstrap CI.
 
+Beside the bootstrap, a cell's mean and a contrast of cells' means get Welch's t-interval
+across seeds (``t_interval``). At the table's 3-5 seeds a percentile bootstrap is too narrow:
+it resamples only the values seen, with their plug-in spread and no allowance for having
+estimated it, so at 3 seeds it lies within the seeds' range. In the normal draws of
+``bench/interval_coverage.py`` its 95% intervals of a cell's mean hold the true mean 77% of
+the time at 3 seeds and 83% at 5, the t-interval's 94%. The report's headline table and its
+curves' bands show the t-interval, the claims decide only where both agree, and the
+aggregate over cells adds the t-interval of its mean beside rliable's intervals.
+
 Steps to capture are lower-is-better while rliable's scores are higher-is-better: the
 per-cell estimates are of the steps themselves (the mean and the IQM do not depend on the
 direction), the normalised score is ``(random - x) / (random - plastic)`` (higher is
@@ -22,6 +31,7 @@ from pathlib import Path
 from typing import Callable, Iterator, Sequence
 
 import numpy as np
+from scipy import stats
 
 from adhoc_torchrl.experiment.figures import pyplot, save_chart
 
@@ -102,11 +112,13 @@ def _per_task_mean_and_iqm(scores: np.ndarray) -> np.ndarray:
 
 def seed_estimates(values: list[float], seed: int, reps: int = REPS) -> dict[str, Estimate]:
     """The ``mean`` and ``iqm`` of one cell's seeds' means, each with its bootstrap CI over the
-    seeds (rliable's stratified bootstrap of a single task)."""
+    seeds (rliable's stratified bootstrap of a single task), and ``t``, the mean with its
+    t-interval over the seeds."""
     matrix = np.asarray(values, dtype=float)[:, None]  # runs x 1 task
     points, intervals = interval_estimates(matrix, _per_task_mean_and_iqm, seed, reps)
-    return {name: Estimate(float(points[i]), float(intervals[0, i]), float(intervals[1, i]), len(values))
-            for i, name in enumerate(("mean", "iqm"))}
+    out = {name: Estimate(float(points[i]), float(intervals[0, i]), float(intervals[1, i]), len(values))
+           for i, name in enumerate(("mean", "iqm"))}
+    return out | {"t": t_interval([values], [1.0])}
 
 
 def cell_seed(seed: int, key: tuple) -> int:
@@ -117,7 +129,8 @@ def cell_seed(seed: int, key: tuple) -> int:
 
 def cell_estimates(means: dict[tuple, list[float]], seed: int, reps: int = REPS) -> dict[tuple, dict[str, Estimate]]:
     """For each cell (any key) with more than one seed: the ``mean`` and ``iqm`` across its
-    seeds' mean steps, with bootstrap CIs, each cell resampled on its own."""
+    seeds' mean steps, with bootstrap CIs, each cell resampled on its own, and ``t``, the mean
+    with its t-interval."""
     return {key: seed_estimates(values, cell_seed(seed, key), reps) for key, values in means.items() if len(values) > 1}
 
 
@@ -178,9 +191,65 @@ def contrast(sets: list[list[float]], weights: list[float], seed: int, reps: int
     return Estimate(float(points[0]), float(intervals[0, 0]), float(intervals[1, 0]), min(len(s) for s in sets))
 
 
-def difference(x_runs: list[float], y_runs: list[float], seed: int, reps: int = REPS) -> Estimate:
+def t_interval(sets: list[list[float]], weights: list[float]) -> Estimate:
+    """``sum(w * mean(set))`` over independent sets of runs with Welch's t-interval: the
+    standard error from each set's own variance, Satterthwaite's degrees of freedom (one set:
+    Student's interval of its mean). ``n`` is the smallest set's size, which must be 2 or more."""
+    arrays = [np.asarray(s, dtype=float) for s in sets]
+    n = min(a.size for a in arrays)
+    if n < 2:
+        raise ValueError(f"a set of {n} run has no spread: a t-interval needs 2 or more in every set")
+    point = float(sum(w * a.mean() for w, a in zip(weights, arrays)))
+    parts = np.array([w * w * a.var(ddof=1) / a.size for w, a in zip(weights, arrays)])  # each set's share of the variance
+    variance = float(parts.sum())
+    if variance == 0.0:
+        return Estimate(point, point, point, n)
+    dof = variance ** 2 / sum(p * p / (a.size - 1) for p, a in zip(parts, arrays))
+    half = float(stats.t.ppf(0.5 + CONFIDENCE / 2, dof)) * variance ** 0.5
+    return Estimate(point, point - half, point + half, n)
+
+
+@dataclass
+class Contrast:
+    """A contrast's bootstrap CI and its t-interval (``None`` where a set has one run). A
+    verdict reads ``low`` and ``high``, the span of the two, so that it is decided only where
+    both intervals agree."""
+
+    bootstrap: Estimate
+    t: Estimate | None
+
+    @property
+    def point(self) -> float:
+        return self.bootstrap.point
+
+    @property
+    def n(self) -> int:
+        return self.bootstrap.n
+
+    @property
+    def low(self) -> float:
+        return min(self.bootstrap.low, self.t.low) if self.t else self.bootstrap.low
+
+    @property
+    def high(self) -> float:
+        return max(self.bootstrap.high, self.t.high) if self.t else self.bootstrap.high
+
+    def __str__(self) -> str:
+        b, t = self.bootstrap, self.t
+        text = f"{b.point:+.2f} [{b.low:+.2f}, {b.high:+.2f}]"
+        return text + (f" t [{t.low:+.2f}, {t.high:+.2f}]" if t else "")
+
+
+def contrast_with_t(sets: list[list[float]], weights: list[float], seed: int, reps: int = REPS) -> Contrast:
+    """``sum(w * mean(set))`` with its bootstrap CI and, where every set has two runs or more,
+    its t-interval."""
+    t = t_interval(sets, weights) if min(len(s) for s in sets) > 1 else None
+    return Contrast(contrast(sets, weights, seed, reps), t)
+
+
+def difference(x_runs: list[float], y_runs: list[float], seed: int, reps: int = REPS) -> Contrast:
     """The mean of ``y_runs`` minus the mean of ``x_runs``, two independent sets of runs."""
-    return contrast([x_runs, y_runs], [-1.0, 1.0], seed, reps)
+    return contrast_with_t([x_runs, y_runs], [-1.0, 1.0], seed, reps)
 
 
 def aggregate_figure(estimates: dict[str, dict[str, Estimate]], colours: dict[str, str], title: str, path: Path) -> Path:
@@ -241,23 +310,27 @@ def seed_section(rows: list[dict], out: Path, colours: dict[str, str], pairs: li
     lines = ["", "## Across seeds", "", *final_table(cells, estimates, order), "", "### Per cell and checkpoint", "",
              f"Per cell and checkpoint with more than one seed: the mean and the interquartile mean (IQM) across "
              f"seeds of each seed's mean steps to capture (lower is better), each with a {level} stratified "
-             f"bootstrap CI ({reps} resamples, rliable). Each seed's own t-interval is in report.csv.", "",
-             "| team | world | agent | variant | after | seeds | mean | IQM |", "| --- | ---: | --- | --- | ---: | ---: | ---: | ---: |"]
+             f"bootstrap CI ({reps} resamples, rliable), and the mean's {level} t-interval across the seeds (at 3-5 "
+             f"seeds the bootstrap's intervals are too narrow for their level: at 3 they lie within the seeds' range). "
+             f"Each seed's own t-interval over its episodes is in report.csv.", "",
+             "| team | world | agent | variant | after | seeds | mean | mean, t-interval | IQM |",
+             "| --- | ---: | --- | --- | ---: | ---: | ---: | ---: | ---: |"]
     csv_rows = []
     in_order = dict.fromkeys((r["agent"], r["team"], r["world"], r["variant"], r["after_episodes"]) for r in rows)
     for key in (k for k in in_order if k in estimates):
         agent, team, world, variant, after = key
         e = estimates[key]
-        lines.append(f"| {team} | {world} | {agent} | {variant or '-'} | {after} | {e['mean'].n} | {e['mean']} | {e['iqm']} |")
+        lines.append(f"| {team} | {world} | {agent} | {variant or '-'} | {after} | {e['mean'].n} | {e['mean']} | "
+                     f"[{e['t'].low:.2f}, {e['t'].high:.2f}] | {e['iqm']} |")
         runs = cells[key]
-        for kind in ("mean", "iqm"):
+        for kind in ("mean", "t", "iqm"):
             csv_rows.append({"agent": agent, "team": team, "world": world, "variant": variant, "seed": "",
                              "after_episodes": after, "mean": e[kind].point, "low": e[kind].low, "high": e[kind].high,
                              "capped": sum(r["capped"] for r in runs), "episodes": sum(r["episodes"] for r in runs),
                              "confidence": CONFIDENCE, "kind": kind})
     curves = curve_figures(cells, estimates, out, colours)
     lines += ["", f"Learning curves: {', '.join(p.name for p in curves)} (the mean over seeds against training "
-              f"episodes, the band its {level} bootstrap CI; an agent of one seed is a dashed line)."]
+              f"episodes, the band its {level} t-interval; an agent of one seed is a dashed line)."]
     lines += normalised_section(cells, out, colours, seed, reps)
     lines += improvement_section(cells, out, pairs, seed, reps)
     return "\n".join(lines) + "\n", csv_rows
@@ -274,8 +347,8 @@ def _task_key(task: tuple[str, int]) -> tuple:
 def final_table(cells: dict[tuple, list[dict]], estimates: dict[tuple, dict[str, Estimate]],
                 order: Sequence[str] = ()) -> list[str]:
     """The last checkpoint as one table, a row per agent (and variant) and a column per (team,
-    world), smallest world first: the mean across seeds with its bootstrap CI (the estimates of
-    the table below it), or one run's own t-interval. A learning agent's cell with fewer seeds
+    world), smallest world first: the mean across seeds with its t-interval across them (the
+    estimates of the table below it), or one run's own t-interval over its episodes. A learning agent's cell with fewer seeds
     than the table's most says how many. The README's headline table is a copy of it."""
     last = max(key[4] for key in cells)
     final = {key: runs for key, runs in cells.items() if key[4] == last}
@@ -287,8 +360,9 @@ def final_table(cells: dict[tuple, list[dict]], estimates: dict[tuple, dict[str,
     several = {key[0] for key, runs in cells.items() if len(runs) > 1}
     level = f"{final[next(iter(final))][0]['confidence']:.0%}"
     lines = [f"### After {last} training episodes", "",
-             f"Mean steps to capture (lower is better): across seeds, the mean with its {CONFIDENCE:.0%} stratified "
-             f"bootstrap CI; an agent of one seed, its run's {level} t-interval over its episodes.", "",
+             f"Mean steps to capture (lower is better): across seeds, the mean with its {CONFIDENCE:.0%} t-interval "
+             f"across the seeds (the bootstrap CIs are in the table below); an agent of one seed, its run's {level} "
+             f"t-interval over its episodes.", "",
              "| agent | " + " | ".join(f"{team} {world}x{world}" for team, world in tasks) + " |",
              "| --- | " + " | ".join("---:" for _ in tasks) + " |"]
     for agent, variant in labels:
@@ -299,7 +373,7 @@ def final_table(cells: dict[tuple, list[dict]], estimates: dict[tuple, dict[str,
                 entries.append("")
                 continue
             if key in estimates:
-                text, n = str(estimates[key]["mean"]), estimates[key]["mean"].n
+                text, n = str(estimates[key]["t"]), estimates[key]["t"].n
             else:
                 run = final[key][0]
                 text, n = str(Estimate(run["mean"], run["low"], run["high"], 1)), 1
@@ -336,13 +410,20 @@ def normalised_section(cells: dict[tuple, list[dict]], out: Path, colours: dict[
     lines += [f"Each seed's mean steps as `(random - x) / (random - plastic)` with the random and plastic means "
               f"(over their seeds) of the same team, world and checkpoint: random scores 0, plastic 1, higher is "
               f"better. The IQM is over every run of every (team, world) task, the mean over the tasks' means; "
-              f"{CONFIDENCE:.0%} stratified bootstrap CIs, each task keeping its runs. Figures: aggregate_<after>.png.",
-              "", "| agent | after | tasks | runs | IQM | mean |", "| --- | ---: | ---: | ---: | ---: | ---: |"]
+              f"{CONFIDENCE:.0%} stratified bootstrap CIs, each task keeping its runs, and the mean's {CONFIDENCE:.0%} "
+              f"t-interval (Welch's, over the tasks' means; where every task has two runs or more). "
+              f"Figures: aggregate_<after>.png.",
+              "", "| agent | after | tasks | runs | IQM | mean | mean, t-interval |",
+              "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
     by_checkpoint: dict[int, dict[str, dict[str, Estimate]]] = {}
     for (label, after), scores in tasks.items():
         e = aggregate(scores, seed, reps)
         by_checkpoint.setdefault(after, {})[label] = e
-        lines.append(f"| {label} | {after} | {len(scores)} | {e['iqm'].n} | {_ci(e['iqm'])} | {_ci(e['mean'])} |")
+        t = "-"
+        if min(len(task) for task in scores) > 1:
+            m = t_interval(scores, [1 / len(scores)] * len(scores))  # the mean of the tasks' means
+            t = f"[{m.low:.2f}, {m.high:.2f}]"
+        lines.append(f"| {label} | {after} | {len(scores)} | {e['iqm'].n} | {_ci(e['iqm'])} | {_ci(e['mean'])} | {t} |")
     for after, estimates in sorted(by_checkpoint.items()):
         aggregate_figure(estimates, colours, f"normalised score after {after} training episodes",
                          out / f"aggregate_{after}.png")
@@ -386,7 +467,7 @@ def improvement_section(cells: dict[tuple, list[dict]], out: Path, pairs: list[t
 def curve_figures(cells: dict[tuple, list[dict]], estimates: dict[tuple, dict[str, Estimate]], out: Path,
                   colours: dict[str, str]) -> list[Path]:
     """Per (team, world): each agent's mean steps to capture over its seeds against training
-    episodes, with the bootstrap CI of that mean as a band (one seed: its own mean, dashed)."""
+    episodes, with the t-interval of that mean as a band (one seed: its own mean, dashed)."""
     plt = pyplot()
     written = []
     for team, world in sorted({(key[1], key[2]) for key in cells}):
@@ -402,11 +483,11 @@ def curve_figures(cells: dict[tuple, list[dict]], estimates: dict[tuple, dict[st
                     label=f"{_label(agent, variant)} (n = {seeds})")
             banded = [k for k in keys if k in estimates]
             if banded:
-                ax.fill_between([k[4] for k in banded], [estimates[k]["mean"].low for k in banded],
-                                [estimates[k]["mean"].high for k in banded], color=colour, alpha=0.2, linewidth=0)
+                ax.fill_between([k[4] for k in banded], [estimates[k]["t"].low for k in banded],
+                                [estimates[k]["t"].high for k in banded], color=colour, alpha=0.2, linewidth=0)
         ax.set_xscale("log")
         ax.set_xlabel("training episodes")
         ax.set_ylabel("mean steps to capture")
-        title = f"{team} teammates, {world}x{world} world\nband: {CONFIDENCE:.0%} bootstrap CI of the mean over seeds"
+        title = f"{team} teammates, {world}x{world} world\nband: {CONFIDENCE:.0%} t-interval of the mean over seeds"
         written.append(save_chart(fig, ax, title, out / f"curve_{team}_{world}.png"))
     return written

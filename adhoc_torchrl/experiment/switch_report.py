@@ -21,8 +21,9 @@ drawn from the switch on; the world model's held-out accuracy; the library's bel
 Where several seeds ran, it adds the reuse section to ``switch.md`` and ``reuse.png``: for
 each agent, world and first switch (at ``E`` to ``T``), the switched runs' mean steps ``k``
 episodes into ``T`` (their checkpoint ``E + k``) beside the fresh runs' of the same agent
-after ``k`` episodes with ``T``, each as the mean over seeds with a bootstrap CI, and the
-gain (fresh minus switched: steps the task learned before the switch saves) with its CI.
+after ``k`` episodes with ``T``, each as the mean over seeds with its t-interval, and the
+gain (fresh minus switched: steps the task learned before the switch saves) with its
+bootstrap CI and its t-interval (``statistics.Contrast``), told only where both agree.
 """
 from __future__ import annotations
 
@@ -33,7 +34,7 @@ import sys
 from pathlib import Path
 
 from adhoc_torchrl.experiment.figures import pyplot
-from adhoc_torchrl.experiment.statistics import CONFIDENCE, REPS, Estimate, difference, seed_estimates
+from adhoc_torchrl.experiment.statistics import CONFIDENCE, REPS, Contrast, Estimate, difference, t_interval
 
 WINDOW = 10  # episodes either side of a switch for the world model's accuracy, and the curves' moving average
 
@@ -149,15 +150,15 @@ def episode_before(met: dict[str, int], team: str, switches: list[tuple[int, str
     return later[0] if later else met[team]
 
 
-def mean_over_seeds(values: list[float], seed: int, reps: int) -> Estimate:
-    """The mean of the seeds' means with its bootstrap CI (none from one seed)."""
+def mean_over_seeds(values: list[float]) -> Estimate:
+    """The mean of the seeds' means with its t-interval (none from one seed)."""
     if len(values) == 1:
         return Estimate(values[0], math.nan, math.nan, 1)
-    return seed_estimates(values, seed, reps)["mean"]
+    return t_interval([values], [1.0])
 
 
-def verdict(gain: Estimate) -> str:
-    """What the gain's interval says: the switched agent ahead, behind, or neither."""
+def verdict(gain: Contrast) -> str:
+    """What the gain's intervals say: the switched agent ahead, behind, or neither."""
     if gain.n < 2:
         return "one seed: not shown"
     if gain.low > 0:
@@ -171,7 +172,8 @@ def reuse_rows(runs: list[dict], seed: int = 0, reps: int = REPS) -> list[dict]:
     """Per agent, world and first switch (``E`` to ``T``), and per ``k`` at which both a
     switched run (checkpoint ``E + k``, playing ``T``) and a fresh run of the same agent with
     ``T`` (checkpoint ``k``) were evaluated: both means over seeds and the gain, fresh minus
-    switched, each with its bootstrap CI, and the seeds' means behind them."""
+    switched, the means with their t-intervals and the gain a ``Contrast``, and the seeds'
+    means behind them."""
     groups: dict[tuple, list[dict]] = {}
     for run in runs:
         if run["switches"]:
@@ -191,21 +193,22 @@ def reuse_rows(runs: list[dict], seed: int = 0, reps: int = REPS) -> list[dict]:
         for k, (moved, new) in sorted(after.items()):
             if new:
                 rows.append({"agent": agent, "world": world, "switch": f"to {team} after {start}", "k": k,
-                             "switched_runs": moved, "fresh_runs": new, "switched": mean_over_seeds(moved, seed, reps),
-                             "fresh": mean_over_seeds(new, seed, reps), "gain": difference(moved, new, seed, reps)})
+                             "switched_runs": moved, "fresh_runs": new, "switched": mean_over_seeds(moved),
+                             "fresh": mean_over_seeds(new), "gain": difference(moved, new, seed, reps)})
     return rows
 
 
-def _estimate(e: Estimate) -> str:
+def _estimate(e: Estimate | Contrast) -> str:
     return f"{e.point:.2f} (one seed)" if e.n < 2 else f"{e} (n = {e.n})"
 
 
 def reuse_markdown(rows: list[dict], reps: int = REPS) -> str:
     lines = ["", "## Reuse across seeds", "",
              f"k episodes into the new team: the switched runs' mean steps at their checkpoint E + k beside the "
-             f"fresh runs' (the same agent with that team from the start) after k, each the mean over seeds with a "
-             f"{CONFIDENCE:.0%} bootstrap CI ({reps} resamples), and the gain, fresh minus switched (positive: the "
-             f"task learned before the switch saves steps), with a CI that resamples each set of seeds.", "",
+             f"fresh runs' (the same agent with that team from the start) after k, each the mean over seeds with its "
+             f"{CONFIDENCE:.0%} t-interval, and the gain, fresh minus switched (positive: the task learned before "
+             f"the switch saves steps), with its {CONFIDENCE:.0%} bootstrap CI ({reps} resamples, each set of seeds "
+             f"resampled on its own) and then its t-interval (t); a verdict only where both exclude 0.", "",
              "| agent | world | switch | k | switched | fresh | gain (fresh - switched) | verdict |",
              "| --- | ---: | --- | ---: | ---: | ---: | ---: | --- |"]
     for r in rows:
@@ -232,7 +235,7 @@ def reuse_figure(rows: list[dict], path: Path) -> None:
                                 linewidth=0)
         ax.set_xscale("log")
         ax.set_xlabel("training episodes with the new team")
-        ax.set_ylabel(f"mean steps to capture over seeds\n(band: {CONFIDENCE:.0%} bootstrap CI)")
+        ax.set_ylabel(f"mean steps to capture over seeds\n(band: {CONFIDENCE:.0%} t-interval)")
         ax.set_title(f"{world}x{world}, {switch}", fontsize="medium")
         ax.legend(fontsize="x-small")
     fig.tight_layout()
