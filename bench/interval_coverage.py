@@ -12,8 +12,8 @@ value it estimates, for three estimates the report and the claims use:
   bootstrap (``aggregate``'s ``mean``) and Welch's t-interval, as the normalised section
   pools the cells.
 
-Seeds' means are drawn normal, and lognormal (sigma 0.5, skewed like a cell whose seeds
-spread from 75 to 144 steps); episodes' steps geometric (mean 20), as steps to capture are.
+Seeds' means are drawn normal (mean 20, sd 2) and 20 times a lognormal of sigma 0.5 (skewed,
+sd about 12); episodes' steps geometric (mean 20), as steps to capture are.
 
     PYTHONPATH=. python bench/interval_coverage.py --trials 400
 
