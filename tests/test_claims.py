@@ -71,7 +71,9 @@ def test_a_learning_agent_is_sampled_by_its_seeds_and_one_that_learns_nothing_by
 def test_each_claim_holds_fails_or_is_not_shown_where_its_intervals_say(table, switch):
     data = claims.samples(collect(table))
     verdict_a, rows_a = claims.claim_a(data, seed=0, reps=500)
-    assert [r.rsplit("|", 2)[-2].strip() for r in rows_a[2:]] == ["held", "not held"]  # aware first, then greedy
+    assert [r.split(" | ")[6] for r in rows_a[2:]] == ["held", "not held"]  # aware first, then greedy
+    d = claims.contrast_with_t([LEARNERS[("greedy", "mcts")][200], [float(s) for s in PLASTIC_STEPS]], [1, -1], 0, 500)
+    assert rows_a[3].endswith(f"| {max(abs(d.low), abs(d.high)) / 20:.0%} |")  # 7 steps behind: about 35% of plastic's 20
     assert verdict_a == "not shown as a whole: held in 1, not held in 1 of 2 cells"
     verdict_b, rows_b = claims.claim_b(data, seed=0, reps=500)
     assert [r.rsplit("|", 2)[-2].strip() for r in rows_b[2:]] == ["not shown", "held"]

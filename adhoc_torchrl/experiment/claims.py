@@ -14,7 +14,8 @@ shown" otherwise.
 
 - (a) ``mcts`` is comparable to ``plastic``: after ``FINAL`` episodes, the interval of
   ``mcts - plastic`` lies within ``MARGIN`` of ``plastic``'s mean steps either side.
-  Fails where it lies wholly beyond the margin.
+  Fails where it lies wholly beyond the margin. Each cell also gives the margin the claim
+  would hold within, for a reader who asks another.
 - (b) the gap comes from learning the teammates: after ``FINAL``, along both paths of the
   2x2 (``plastic``, ``plastic_nn``, ``mcts_true_team``, ``mcts``) the teammate model costs
   more steps than the world model (``(mcts - mcts_true_team) - (mcts_true_team - plastic)``
@@ -99,16 +100,18 @@ def _cells(data: dict[tuple, list[float]], agents: list[tuple[str, int]]) -> lis
 
 
 def claim_a(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
-    lines = ["| team | world | mcts | plastic | mcts - plastic | margin | verdict |", "| --- | ---: | ---: | ---: | ---: | ---: | --- |"]
+    lines = ["| team | world | mcts | plastic | mcts - plastic | margin | verdict | the margin it would hold within |",
+             "| --- | ---: | ---: | ---: | ---: | ---: | --- | ---: |"]
     verdicts = []
     for team, world in _cells(data, [("mcts", FINAL), ("plastic", FINAL)]):
         mcts, plastic = data[("mcts", team, world, FINAL)], data[("plastic", team, world, FINAL)]
         d = contrast_with_t([mcts, plastic], [1.0, -1.0], seed, reps)
-        margin = MARGIN * sum(plastic) / len(plastic)
+        reference, margin = sum(plastic) / len(plastic), MARGIN * sum(plastic) / len(plastic)
         verdict = HELD if -margin < d.low and d.high < margin else FAILED if d.low > margin or d.high < -margin else NOT_SHOWN
         verdicts.append(verdict)
-        lines.append(f"| {team} | {world} | {sum(mcts) / len(mcts):.2f} (n = {len(mcts)}) | {sum(plastic) / len(plastic):.2f} | "
-                     f"{d} | ±{margin:.2f} | {verdict} |")
+        needed = max(abs(d.low), abs(d.high)) / reference  # the smallest share of plastic's steps both intervals lie within
+        lines.append(f"| {team} | {world} | {sum(mcts) / len(mcts):.2f} (n = {len(mcts)}) | {reference:.2f} | "
+                     f"{d} | ±{margin:.2f} | {verdict} | {needed:.0%} |")
     return overall(verdicts), lines
 
 
