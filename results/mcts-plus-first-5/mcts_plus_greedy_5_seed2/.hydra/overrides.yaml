@@ -1,0 +1,6 @@
+- agent='mcts_plus'
+- world='5'
+- team='greedy'
+- seed=2
+- planner.precision=fp32
+- threads=1

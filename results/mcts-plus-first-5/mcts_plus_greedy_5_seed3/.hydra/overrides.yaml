@@ -1,0 +1,6 @@
+- agent='mcts_plus'
+- world='5'
+- team='greedy'
+- seed=3
+- planner.precision=fp32
+- threads=1

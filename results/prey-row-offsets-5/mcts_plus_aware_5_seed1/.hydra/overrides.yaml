@@ -1,0 +1,6 @@
+- agent='mcts_plus'
+- team='aware'
+- world='5'
+- planner.precision=fp32
+- seed=1
+- threads=1
