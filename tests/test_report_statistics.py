@@ -84,6 +84,19 @@ def test_normalised_scores_put_random_at_0_and_plastic_at_1_and_aggregate_as_rli
     assert estimate["iqm"].point == pytest.approx(iqm) and estimate["mean"].point == pytest.approx(mean)
     assert estimate["iqm"].low <= iqm <= estimate["iqm"].high
     assert (tmp_path / "aggregate_1.png").stat().st_size > 0 and (tmp_path / "aggregate_50.png").exists()
+    assert (tmp_path / "profile_1.png").stat().st_size > 0 and "Performance profiles: profile_<after>.png" in table
+
+
+def test_a_performance_profile_is_rliable_s_score_distribution():
+    rng = np.random.default_rng(0)
+    matrix = rng.normal(0.7, 0.3, size=(5, 3))  # runs x tasks
+    taus = np.linspace(0.0, 1.2, 13)
+    shares, intervals = statistics.score_profile([matrix[:, i] for i in range(3)], taus, seed=0, reps=500)
+    expected, _ = statistics.rliable_library().create_performance_profile({"x": matrix}, taus, reps=10)
+    assert shares == pytest.approx(expected["x"]) and intervals.shape == (2, len(taus))
+    assert np.all(intervals[0] <= shares + 1e-12) and np.all(shares <= intervals[1] + 1e-12)
+    uneven = [np.array([0.2, 0.4, 0.9]), np.array([1.1])]  # pooled: 1 run in 4 above 0.95, none above 1.1
+    assert statistics.score_profile(uneven, np.array([0.1, 0.95, 1.1]), seed=0, reps=100)[0] == pytest.approx([1.0, 0.25, 0.0])
 
 
 def test_a_clearly_better_agent_improves_with_probability_near_1_and_a_copy_with_one_half(tmp_path):

@@ -252,6 +252,43 @@ def difference(x_runs: list[float], y_runs: list[float], seed: int, reps: int = 
     return contrast_with_t([x_runs, y_runs], [-1.0, 1.0], seed, reps)
 
 
+def score_profile(tasks: list[np.ndarray], taus: np.ndarray, seed: int, reps: int = REPS) -> tuple[np.ndarray, np.ndarray]:
+    """rliable's performance profile, its score distribution: at each ``tau`` the share of
+    every run of every task whose normalised score exceeds it (runs pooled, as the IQM pools
+    them), with stratified bootstrap CIs, each task keeping its runs: the shares and their
+    [2, len(taus)] intervals."""
+    def shares(*arrays: np.ndarray) -> np.ndarray:
+        pooled = np.concatenate(arrays)
+        return (pooled[:, None] > taus[None, :]).mean(axis=0)  # runs x taus -> taus
+
+    return interval_estimates(tasks, shares, seed, reps)
+
+
+def profile_taus(tasks: list[np.ndarray]) -> np.ndarray:
+    """The thresholds a profile is drawn over, 101 of them: from just below the worst run,
+    where every curve is at 1, to past plastic's 1 and the best run."""
+    pooled = np.concatenate(tasks)
+    return np.linspace(float(np.floor(pooled.min() * 20) / 20), max(1.05, float(pooled.max())), 101)
+
+
+def profile_figure(profiles: dict[str, tuple[np.ndarray, np.ndarray]], taus: np.ndarray, colours: dict[str, str],
+                   title: str, path: Path) -> Path:
+    """rliable's performance-profile plot: per agent the share of runs above each normalised score."""
+    plt = pyplot()  # before rliable's plots load pyplot
+    from rliable import plot_utils
+
+    fig, ax = plt.subplots(figsize=(6, 3.8))
+    plot_utils.plot_performance_profiles(
+        {a: p for a, (p, _) in profiles.items()}, taus, performance_profile_cis={a: ci for a, (_, ci) in profiles.items()},
+        colors={a: colours.get(a.split()[0], "#333333") for a in profiles}, ax=ax,
+        xlabel=r"normalised score $\tau$ (random 0, plastic 1)", ylabel=r"share of runs with score $> \tau$")
+    ax.legend(fontsize="x-small", loc="lower left")  # rliable labels each curve by its agent
+    ax.set_title(title, fontsize="medium")
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
 def aggregate_figure(estimates: dict[str, dict[str, Estimate]], colours: dict[str, str], title: str, path: Path) -> Path:
     """rliable's interval plot of the IQM and mean normalised score per agent."""
     plt = pyplot()  # before rliable's plots load pyplot
@@ -427,6 +464,14 @@ def normalised_section(cells: dict[tuple, list[dict]], out: Path, colours: dict[
     for after, estimates in sorted(by_checkpoint.items()):
         aggregate_figure(estimates, colours, f"normalised score after {after} training episodes",
                          out / f"aggregate_{after}.png")
+        at = {label: scores for (label, checkpoint), scores in tasks.items() if checkpoint == after}
+        taus = profile_taus([s for scores in at.values() for s in scores])
+        profile_figure({f"{label} ({len(scores)} tasks)": score_profile(scores, taus, seed, reps)
+                        for label, scores in at.items()}, taus, colours,
+                       f"performance profiles after {after} training episodes", out / f"profile_{after}.png")
+    lines += ["", "Performance profiles: profile_<after>.png, per agent the share of its runs (every seed of every "
+              f"task) whose normalised score exceeds each threshold, with {CONFIDENCE:.0%} stratified bootstrap bands: "
+              "a curve above another is better at every level of play, not only on average."]
     return lines
 
 
