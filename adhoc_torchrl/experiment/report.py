@@ -39,8 +39,10 @@ AGENT_ORDER = ["mcts", "mcts_plus", "mcts_true_team", "mcts_library", "plastic",
 COLOURS = {"mcts": "#1f77b4", "mcts_plus": "#aec7e8", "mcts_true_team": "#17becf", "mcts_library": "#9467bd",
            "plastic": "#ff7f0e", "plastic_nn": "#2ca02c", "dqn": "#d62728", "handcoded": "#7f7f7f", "random": "#8c564b"}
 HATCHES = ["", "//", "..", "xx"]
+# kind: "seed" (a run's own t-interval), "mean" or "iqm" (across seeds, bootstrap CI), "t" (the mean across seeds,
+# its t-interval)
 COLUMNS = ["agent", "team", "world", "variant", "seed", "after_episodes", "mean", "low", "high", "capped", "episodes",
-           "confidence", "kind"]  # kind: "seed" (a run's own t-interval), "mean" or "iqm" (across seeds, bootstrap CI), "t" (the mean across seeds, t-interval)
+           "confidence", "kind"]
 NOT_THE_EXPERIMENT = ("seed", "threads", "logger.", "eval.truth_")  # what may differ between the seeds of one experiment
 
 

@@ -1,7 +1,8 @@
 """Statistics over training seeds with rliable (Agarwal et al., 2021): per cell the mean and
 the interquartile mean (IQM) across seeds of each seed's mean steps to capture, scores
-normalised between ``random`` (0) and ``plastic`` (1) aggregated across cells, and the
-probability that one agent improves on another, each with a stratified bootstrap CI.
+normalised between ``random`` (0) and ``plastic`` (1) aggregated across cells (with their
+performance profiles), and the probability that one agent improves on another, each with a
+stratified bootstrap CI.
 
 Beside the bootstrap, a cell's mean and a contrast of cells' means get Welch's t-interval
 across seeds (``t_interval``). At the table's 3-5 seeds a percentile bootstrap is too narrow:
@@ -385,8 +386,9 @@ def final_table(cells: dict[tuple, list[dict]], estimates: dict[tuple, dict[str,
                 order: Sequence[str] = ()) -> list[str]:
     """The last checkpoint as one table, a row per agent (and variant) and a column per (team,
     world), smallest world first: the mean across seeds with its t-interval across them (the
-    estimates of the table below it), or one run's own t-interval over its episodes. A learning agent's cell with fewer seeds
-    than the table's most says how many. The README's headline table is a copy of it."""
+    estimates of the table below it), or one run's own t-interval over its episodes. A
+    learning agent's cell with fewer seeds than the table's most says how many. The README's
+    headline table is a copy of it."""
     last = max(key[4] for key in cells)
     final = {key: runs for key, runs in cells.items() if key[4] == last}
     tasks = sorted({(key[1], key[2]) for key in final}, key=_task_key)
