@@ -211,8 +211,28 @@ def test_the_final_table_has_an_agent_a_row_and_a_task_a_column_with_the_across_
                 if " | 50 | " in line}  # the mean, then its t-interval
     assert by_agent["`mcts`"][0] == per_cell[("greedy", "mcts")]  # the same estimate as the table below
     assert by_agent["`dqn`"][0] == per_cell[("greedy", "dqn")] + " (3 seeds)"  # fewer seeds than mcts's five
-    assert by_agent["`plastic`"][0] == "6.00 [4.00, 8.00]"  # one run: its own t-interval, no seed count
+    assert by_agent["`plastic`"][0] == "6.00 [4.00, 8.00]"  # one run without its steps: its own interval, no seed count
     assert by_agent["`random`"][1] == "50.00 [48.00, 52.00] |"
+    assert "an agent of one seed, the 95% t-interval over its run's evaluation episodes (90% where its results file" in text
+
+
+def test_a_one_run_cell_of_the_final_table_is_the_95_t_interval_over_its_episodes(tmp_path):
+    """One level in one table: a run whose results keep its episodes' steps is shown with
+    Student's 95% interval of their mean, not the 90% interval its results file carries."""
+    write_table(tmp_path)
+    steps = [3, 9, 5, 7, 6, 4, 8, 6, 5, 7]  # mean 6, plastic's after 50
+    for name, shift in (("plastic_greedy", 0), ("random_greedy", 44)):  # random's mean 50
+        path = tmp_path / name / "results.json"
+        results = json.loads(path.read_text())
+        for evaluation in results["evaluations"]:
+            evaluation["steps"] = [s + shift for s in steps]
+        path.write_text(json.dumps(results))
+    assert report([str(tmp_path)]) == 0
+    text = (tmp_path / "report.md").read_text()
+    rows = {row.split(" | ")[0][2:]: row.split(" | ")[1] for row in final_table(text)[2:]}
+    half = stats.t.ppf(0.975, len(steps) - 1) * np.std(steps, ddof=1) / np.sqrt(len(steps))
+    assert rows["`plastic`"] == f"6.00 [{6 - half:.2f}, {6 + half:.2f}] |"
+    assert "over its run's evaluation episodes." in text and "where its results file" not in text
 
 
 def test_a_cell_s_interval_stays_where_it_is_when_other_runs_join_the_table(tmp_path):

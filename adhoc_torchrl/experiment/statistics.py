@@ -386,9 +386,10 @@ def final_table(cells: dict[tuple, list[dict]], estimates: dict[tuple, dict[str,
                 order: Sequence[str] = ()) -> list[str]:
     """The last checkpoint as one table, a row per agent (and variant) and a column per (team,
     world), smallest world first: the mean across seeds with its t-interval across them (the
-    estimates of the table below it), or one run's own t-interval over its episodes. A
-    learning agent's cell with fewer seeds than the table's most says how many. The README's
-    headline table is a copy of it."""
+    estimates of the table below it), or, for one run, the t-interval at the same level over
+    its episodes' steps (its results file's own interval where it lacks them), so that one
+    table speaks at one level. A learning agent's cell with fewer seeds than the table's most
+    says how many. The README's headline table is a copy of it."""
     last = max(key[4] for key in cells)
     final = {key: runs for key, runs in cells.items() if key[4] == last}
     tasks = sorted({(key[1], key[2]) for key in final}, key=_task_key)
@@ -397,13 +398,8 @@ def final_table(cells: dict[tuple, list[dict]], estimates: dict[tuple, dict[str,
                     key=lambda label: (rank.get(label[0], len(rank)), label))
     most = max(len(runs) for runs in final.values())
     several = {key[0] for key, runs in cells.items() if len(runs) > 1}
-    level = f"{final[next(iter(final))][0]['confidence']:.0%}"
-    lines = [f"### After {last} training episodes", "",
-             f"Mean steps to capture (lower is better): across seeds, the mean with its {CONFIDENCE:.0%} t-interval "
-             f"across the seeds (the bootstrap CIs are in the table below); an agent of one seed, its run's {level} "
-             f"t-interval over its episodes.", "",
-             "| agent | " + " | ".join(f"{team} {world}x{world}" for team, world in tasks) + " |",
-             "| --- | " + " | ".join("---:" for _ in tasks) + " |"]
+    own_levels = set()  # the levels of one-run cells whose results lack their episodes' steps
+    rows = []
     for agent, variant in labels:
         entries = []
         for team, world in tasks:
@@ -414,11 +410,22 @@ def final_table(cells: dict[tuple, list[dict]], estimates: dict[tuple, dict[str,
             if key in estimates:
                 text, n = str(estimates[key]["t"]), estimates[key]["t"].n
             else:
-                run = final[key][0]
-                text, n = str(Estimate(run["mean"], run["low"], run["high"], 1)), 1
+                run, n = final[key][0], 1
+                if len(run["steps"]) > 1:
+                    text = str(t_interval([run["steps"]], [1.0]))
+                else:
+                    text = str(Estimate(run["mean"], run["low"], run["high"], 1))
+                    own_levels.add(f"{run['confidence']:.0%}")
             entries.append(text + (f" ({n} seed{'s' if n > 1 else ''})" if agent in several and n < most else ""))
-        lines.append(f"| `{agent}`{' ' + variant if variant else ''} | " + " | ".join(entries) + " |")
-    return lines
+        rows.append(f"| `{agent}`{' ' + variant if variant else ''} | " + " | ".join(entries) + " |")
+    lacking = (f" ({' or '.join(sorted(own_levels))} where its results file has only its own interval)"
+               if own_levels else "")
+    return [f"### After {last} training episodes", "",
+            f"Mean steps to capture (lower is better): across seeds, the mean with its {CONFIDENCE:.0%} t-interval "
+            f"across the seeds (the bootstrap CIs are in the table below); an agent of one seed, the {CONFIDENCE:.0%} "
+            f"t-interval over its run's evaluation episodes{lacking}.", "",
+            "| agent | " + " | ".join(f"{team} {world}x{world}" for team, world in tasks) + " |",
+            "| --- | " + " | ".join("---:" for _ in tasks) + " |", *rows]
 
 
 def _task_runs(cells: dict[tuple, list[dict]], agent: str, team: str, world: int, after: int) -> list[list[dict]]:
