@@ -1,0 +1,7 @@
+- agent='mcts_plus'
+- world='10'
+- team='aware'
+- seed=4
+- planner.precision=fp32
+- threads=1
+- train.evaluate_after=[1,10,25,50,100,200]

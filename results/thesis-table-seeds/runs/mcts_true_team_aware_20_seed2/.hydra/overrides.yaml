@@ -1,0 +1,6 @@
+- agent='mcts_true_team'
+- world='20'
+- team='aware'
+- seed=2
+- planner.precision=fp32
+- threads=1
