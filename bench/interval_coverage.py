@@ -1,7 +1,7 @@
 """How often the report's 95% intervals hold the true value, at the table's seed counts.
 
 Draws many tables from known distributions and counts how often each interval covers the
-value it estimates, for three estimates the report and the claims use:
+value it estimates, for the estimates the report and the claims use:
 
 - ``cell``: one cell's mean over ``n`` seeds (``seed_estimates``: rliable's bootstrap and
   the t-interval);
@@ -32,7 +32,6 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-
 from scipy.stats import norm
 
 from adhoc_torchrl.experiment.statistics import aggregate, contrast, improvement, seed_estimates, t_interval
