@@ -1,0 +1,6 @@
+- agent='mcts_true_team'
+- world='10'
+- team='aware'
+- seed=4
+- planner.precision=fp32
+- threads=1
