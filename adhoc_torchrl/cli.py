@@ -24,7 +24,9 @@ from hydra.errors import HydraException
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from adhoc_torchrl.experiment.checkpoint import CHECKPOINT, CheckpointError, Terminated, interrupt_behind, run_is_complete
+from adhoc_torchrl.experiment.checkpoint import (
+    CHECKPOINT, CheckpointError, Terminated, interrupt_behind, mark_failed, run_is_complete,
+)
 from adhoc_torchrl.experiment.config import ConfigError, compose_config, override_key, quote_group_values, refusal, validate
 from adhoc_torchrl.machine import machine_line, torch_threads
 
@@ -66,6 +68,14 @@ def run_job(cfg: DictConfig) -> None:
         run(cfg, run_dir, progress=hydra_cfg.mode == RunMode.RUN and sys.stderr.isatty(), announce=log.info)
     except KeyboardInterrupt as interrupt:
         interrupt.run_dir = run_dir  # where ``train`` says to resume
+        raise
+    except Exception as error:
+        if hydra_cfg.mode == RunMode.MULTIRUN:  # Hydra raises it only once every other job has run
+            known = isinstance(error, (ConfigError, CheckpointError))
+            line = str(error) if known else f"{type(error).__name__}: {error}"
+            mark_failed(run_dir, line)
+            log.error(f"the run in {run_dir} failed: {line}; the sweep goes on with its other jobs and ends with "
+                      f"this error", exc_info=not known)
         raise
     log.info(f"results: {run_dir / 'results.json'}")
 

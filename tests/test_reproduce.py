@@ -14,6 +14,7 @@ import pytest
 import torch
 
 from adhoc_torchrl.experiment import reproduce
+from adhoc_torchrl.experiment.checkpoint import mark_failed
 from adhoc_torchrl.experiment.reproduce import Job, Monitor, Pace, main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -213,6 +214,24 @@ def test_the_status_line_estimates_each_running_job_and_counts_a_stalled_one_as_
     line = monitor.line()  # mcts trained 2 of 10 episodes (0.3 of its progress) in 60 s
     left = (1 - (0.3 * 0.3 + 0.7 * 0.5)) * 60 / (0.3 * 0.2)
     assert f"about {reproduce.clock(left)} left" in line and line.startswith("[0:02] 0/3 jobs complete")
+
+
+def test_a_job_that_fails_in_this_session_is_told_once_and_not_counted_as_running(tmp_path, monkeypatch):
+    now = [0.0]
+    monkeypatch.setattr(reproduce.time, "monotonic", lambda: now[0])
+    jobs = [Job("mcts", "greedy", 5), Job("dqn", "greedy", 5), Job("plastic", "greedy", 5)]
+    write_progress(tmp_path, "1_dqn_greedy_5", episode=4, evaluated=[1])
+    earlier = tmp_path / "1_dqn_greedy_5" / "progress.json"  # an earlier session's failure: dqn is still to run
+    earlier.write_text(json.dumps({**json.loads(earlier.read_text()), "failed": {"error": "OSError: old", "at": 1.0}}))
+    monitor = Monitor(jobs, tmp_path)
+    write_progress(tmp_path, "0_mcts_greedy_5", episode=1, evaluated=[1])
+    now[0] = 60.0
+    assert monitor.finished_since() == [] and "running: mcts greedy 5 (episode 1/10" in monitor.line()
+    mark_failed(tmp_path / "0_mcts_greedy_5", "RuntimeError: boom")
+    now[0] = 120.0
+    assert monitor.finished_since() == ["failed: mcts greedy 5: RuntimeError: boom"]
+    assert monitor.finished_since() == []  # told once
+    assert monitor.line() == "[0:02] 0/3 jobs complete; running: starting; 2 to run after them; failed: mcts greedy 5"
 
 
 def write_results(runs: Path, seed: int, parts: list[tuple[float | None, float]], schedule=(1, 10), learns=True) -> None:

@@ -344,6 +344,36 @@ def test_a_sweep_run_again_in_its_directory_resumes_its_jobs(tmp_path):
     assert {p.parent.name: p.read_text() for p in (tmp_path / "sweep").glob("*/results.json")} == scores
 
 
+def test_a_sweep_s_failed_job_says_so_at_once_the_others_run_and_a_rerun_resumes_it(tmp_path, monkeypatch):
+    from adhoc_torchrl.experiment import protocol
+
+    args = ("-m", "agent=mcts", "world=5", "seed=0,1", "eval.episodes=3", "planner.playouts=8", "planner.precision=fp32",
+            "world.max_steps=20", "train.evaluate_after=[1,3]", "logger.tensorboard=false")
+    real = protocol.Experiment.train_episode
+
+    def train_episode(self):
+        if self.cfg.seed == 0 and self.episode == 1:  # after the checkpoint of episode 1
+            raise RuntimeError("the disk went away")
+        return real(self)
+
+    monkeypatch.setattr(protocol.Experiment, "train_episode", train_episode)
+    with pytest.raises(RuntimeError, match="the disk went away"):  # Hydra raises it once both jobs have run
+        train(*args, cwd=tmp_path)
+    failed, other = tmp_path / "sweep" / "0_mcts_greedy_5", tmp_path / "sweep" / "1_mcts_greedy_5"
+    progress = json.loads((failed / "progress.json").read_text())
+    assert progress["episode"] == 1 and progress["failed"]["error"] == "RuntimeError: the disk went away"
+    log = (failed / "train.log").read_text()
+    assert f"the run in {failed} failed: RuntimeError: the disk went away; the sweep goes on" in log and "Traceback" in log
+    assert json.loads((other / "progress.json").read_text())["complete"] and (other / "results.json").exists()
+
+    monkeypatch.setattr(protocol.Experiment, "train_episode", real)
+    again = train(*args, cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    progress = json.loads((failed / "progress.json").read_text())
+    assert progress["complete"] and "failed" not in progress
+    assert "resuming from its checkpoint after training episode 1 of 3" in (failed / "train.log").read_text()
+
+
 def test_the_docs_list_every_tensorboard_tag_the_runs_write(tmp_path):
     import re
 

@@ -15,6 +15,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, BinaryIO, Callable, Iterator
@@ -109,6 +110,18 @@ def write_atomic(path: Path, write: Callable[[BinaryIO], None]) -> None:
 
 def write_json_atomic(path: Path, payload: dict) -> None:
     write_atomic(path, lambda f: f.write(json.dumps(payload, indent=2).encode()))
+
+
+def mark_failed(run_dir: Path, error: str) -> None:
+    """Add the error a sweep's job stopped with, and when, to its ``progress.json`` (``failed``):
+    Hydra keeps a failed job's error until every job of the sweep has run, so this is
+    how a watcher learns of it at once. A resumed run's first ``progress.json`` drops it."""
+    path = run_dir / PROGRESS
+    try:
+        progress = json.loads(path.read_text())
+    except (OSError, ValueError):  # it failed before its first checkpoint
+        return
+    write_json_atomic(path, {**progress, "failed": {"error": error, "at": time.time()}})
 
 
 def save_atomic(path: Path, payload: dict) -> None:

@@ -238,6 +238,7 @@ class Experiment:
                 return self.results()
             if announce:
                 announce(f"resuming from its checkpoint after training episode {self.episode} of {self.episodes}")
+            self._progress()  # a failure an earlier attempt marked there is over
         if self.cfg.logger.tensorboard:
             # a resumed run hides whatever the interrupted one logged after its checkpoint
             self.logger = ResumableTensorboardLogger(self.run_dir, purge_step=self.episode + 1 if resumed else 0)

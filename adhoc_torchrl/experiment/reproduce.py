@@ -303,8 +303,8 @@ class Pace:
 
 class Monitor:
     """Status lines: jobs complete, the running ones with how far each is and how long it
-    has left at its own pace (its parts weighted by its cell's ``Costs``), and how many
-    are still to run.
+    has left at its own pace (its parts weighted by its cell's ``Costs``), how many are
+    still to run, and those that failed in this session.
 
     A job counts as running once its progress changes in this session: a job that an
     earlier session left part-way waits for its turn like one not started."""
@@ -318,6 +318,8 @@ class Monitor:
                       or not self.progress[j.name]["complete"]}
         self.paces = {j.name: Pace(self.fraction(j)) for j in jobs}
         self.reported = {j.name for j in jobs if self.fraction(j) == 1.0}
+        self.earlier = {j.name: (self.progress[j.name] or {}).get("failed") for j in jobs}  # marks an earlier session left
+        self.told: set[str] = set()
 
     def fraction(self, job: Job) -> float | None:
         progress = self.progress[job.name]
@@ -336,21 +338,34 @@ class Monitor:
         elapsed = f"[{clock(time.monotonic() - self.began)}] {len(complete)}/{len(self.jobs)} jobs complete"
         if len(complete) == len(self.jobs):
             return elapsed
+        failed = [j.name for j in self.jobs if self.failure(j)]
         running = []
         for job in self.jobs:
             pace = self.paces[job.name]
-            if pace.running:
+            if pace.running and not self.failure(job):
                 left = pace.seconds_left()
                 running.append(f"{job.name} ({where(self.progress[job.name])}; "
                                f"{'estimating' if left is None else f'about {clock(left)} left'})")
-        waiting = len(self.jobs) - len(complete) - len(running)
-        return f"{elapsed}; running: {', '.join(running) or 'starting'}; {waiting} to run after them"
+        waiting = len(self.jobs) - len(complete) - len(running) - len(failed)
+        return (f"{elapsed}; running: {', '.join(running) or 'starting'}; {waiting} to run after them"
+                + (f"; failed: {', '.join(failed)}" if failed else ""))
+
+    def failure(self, job: Job) -> str | None:
+        """The error the job stopped with in this session, as its ``progress.json`` last read
+        says (``mark_failed``); an earlier session's failure is a job still to run."""
+        mark = (self.progress[job.name] or {}).get("failed")
+        return mark["error"] if mark and mark != self.earlier[job.name] else None
 
     def finished_since(self) -> list[str]:
-        """A line per job completed since the last call, with its scores."""
+        """A line per job completed since the last call, with its scores, and one per job
+        that failed since (the sweep goes on with the others)."""
         self.look()
         lines = []
         for job in self.jobs:
+            failure = self.failure(job)
+            if failure and job.name not in self.told:
+                self.told.add(job.name)
+                lines.append(f"failed: {job.name}: {failure}")
             if job.name in self.reported or self.fraction(job) != 1.0:
                 continue
             self.reported.add(job.name)
