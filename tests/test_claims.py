@@ -70,19 +70,19 @@ def test_a_learning_agent_is_sampled_by_its_seeds_and_one_that_learns_nothing_by
 
 def test_each_claim_holds_fails_or_is_not_shown_where_its_intervals_say(table, switch):
     data = claims.samples(collect(table))
-    verdict_a, rows_a = claims.claim_a(data, seed=0, reps=500)
+    verdict_a, rows_a, *_ = claims.claim_a(data, seed=0, reps=500)
     assert [r.split(" | ")[6] for r in rows_a[2:]] == ["held", "not held"]  # aware first, then greedy
     d = claims.contrast_with_t([LEARNERS[("greedy", "mcts")][200], [float(s) for s in PLASTIC_STEPS]], [1, -1], 0, 500)
     assert rows_a[3].endswith(f"| {max(abs(d.low), abs(d.high)) / 20:.0%} |")  # 7 steps behind: about 35% of plastic's 20
     assert verdict_a == "not shown as a whole: held in 1, not held in 1 of 2 cells"
-    verdict_b, rows_b = claims.claim_b(data, seed=0, reps=500)
+    verdict_b, rows_b, *_ = claims.claim_b(data, seed=0, reps=500)
     assert [r.rsplit("|", 2)[-2].strip() for r in rows_b[2:]] == ["not shown", "held"]
     assert "| greedy | 5 | +6.00 [" in rows_b[3]  # mcts - mcts_true_team
-    verdict_c, rows_c = claims.claim_c(data, seed=0, reps=500)
+    verdict_c, rows_c, *_ = claims.claim_c(data, seed=0, reps=500)
     assert [r.rsplit("|", 2)[-2].strip() for r in rows_c[2:]] == ["not held", "held"]
     assert "| +10.00 [" in rows_c[3]
     runs = [claims.switch_report.load_run(p) for p in sorted(switch.rglob("results.json"))]
-    verdict_d, rows_d = claims.claim_d(runs, seed=0, reps=500)
+    verdict_d, rows_d, *_ = claims.claim_d(runs, seed=0, reps=500)
     assert verdict_d == "held at the first shared k"
     assert "| 5 | to aware after 100 | 1 | +20.00 [" in rows_d[2] and "| -1.00 [" in rows_d[2] and "| +21.00 [" in rows_d[2]
     for run in runs:  # dqn's switched runs now far ahead of its fresh ones: it reuses more than mcts
@@ -93,14 +93,14 @@ def test_each_claim_holds_fails_or_is_not_shown_where_its_intervals_say(table, s
 
 def test_the_goals_are_met_or_not_where_their_intervals_say(table):
     data = claims.samples(collect(table))
-    verdict_e, rows_e = claims.goal_e(data, seed=0, reps=500)
+    verdict_e, rows_e, *_ = claims.goal_e(data, seed=0, reps=500)
     assert [r.rsplit("|", 2)[-2].strip() for r in rows_e[2:]] == ["not met", "met"]  # aware first, then greedy
     assert verdict_e == "met in 1, not met in 1 of 2 cells"
     assert "| +5.00 [" in rows_e[2] and "| +0.00 [" in rows_e[3]
-    verdict_f, rows_f = claims.goal_f(data, seed=0, reps=500)
+    verdict_f, rows_f, *_ = claims.goal_f(data, seed=0, reps=500)
     assert [r.rsplit("|", 2)[-2].strip() for r in rows_f[2:]] == ["not met", "met"]
     assert "| +10.00 [" in rows_f[2] and "| -2.00 [" in rows_f[3]
-    verdict_g, rows_g = claims.goal_g(data, seed=0, reps=500)
+    verdict_g, rows_g, *_ = claims.goal_g(data, seed=0, reps=500)
     assert [r.rsplit("|", 2)[-2].strip() for r in rows_g[2:]] == ["not met", "met"]
     assert "| +5.00 [" in rows_g[2] and "| -7.00 [" in rows_g[3]
     # level is met too: the goal is "within noise", not "ahead"; ahead of mcts is not shown where level
@@ -120,6 +120,36 @@ def test_a_verdict_needs_the_t_interval_to_separate_too(table):
     rows = claims.goal_g(data, seed=0, reps=500)[1]
     assert rows[3].startswith("| greedy | 5 |") and rows[3].endswith("| not shown |")
     assert f"| {d} |" in rows[3] and " t [" in str(d)
+
+
+def test_each_verdict_is_decided_again_at_bonferroni_s_level_over_the_page_s_contrasts(table):
+    """Three seeds each, 4 steps apart: both 95% intervals lie below 0, but at 1 - 0.05/16
+    Welch's t-interval (4 degrees of freedom) is wide enough to hold 0."""
+    from scipy import stats
+
+    data = claims.samples(collect(table))
+    ours, theirs = [20.0, 21.0, 22.0], [24.0, 25.0, 26.0]
+    data[("mcts_plus", "greedy", 5, 200)], data[("mcts", "greedy", 5, 200)] = ours, theirs
+    answer = claims.goal_g(data, seed=0, reps=500)
+    assert answer.lines[3].startswith("| greedy | 5 |") and answer.lines[3].endswith("| met |")
+    decision = answer.decisions[1]
+    assert decision.verdict(claims.family_measure(1)) == "met" and decision.verdict(claims.family_measure(16)) == "not shown"
+    interval = claims.family_measure(16)([ours, theirs], [1.0, -1.0])
+    assert interval.point == pytest.approx(-4.0)
+    assert interval.high - interval.point == pytest.approx(stats.t.ppf(1 - 0.05 / 32, 4) * (2 / 3) ** 0.5)
+    assert answer.combine([decision.verdict(claims.family_measure(16)), "not met"]) == (
+        "not shown as a whole: not met in 1, not shown in 1 of 2 cells")
+
+
+def test_the_page_counts_its_contrasts_and_gives_each_verdict_at_the_family_level(table, switch):
+    assert claims.main([str(table), "--switch", str(switch), "--out", str(table / "out")]) == 0
+    text = (table / "out" / "claims.md").read_text()
+    # two cells: (a), (c), (e), (f), (g) one contrast each, (b) two; (d) its first k's two
+    assert "The page's verdicts read 16 contrasts" in text and "t-intervals at 99.688% (Bonferroni over the 16)" in text
+    assert "| (g) mcts_plus ahead of mcts | after 200 episodes, the interval of mcts_plus - mcts lies below 0 | " \
+           "met in 1, not met in 1 of 2 cells | met in 1, not met in 1 of 2 cells |" in text
+    section = text.split("## (b)")[1].split("\n## ")[0]
+    assert "| verdict | at the family level |" in section and "| not shown | not shown |" in section
 
 
 def test_a_claim_over_its_cells():

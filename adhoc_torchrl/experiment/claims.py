@@ -40,17 +40,25 @@ Beside the claims, the goals set for ``mcts_plus``, the better learned agent
 - (g) after ``FINAL`` episodes ``mcts_plus`` is ahead of ``mcts``: the interval of
   ``mcts_plus - mcts`` lies below 0 (met), above it (not met), or holds it (not shown).
 
-Writes ``claims.md``: a summary row per claim and goal, then each one's table.
+The page decides some 40 contrasts, and at 95% each, a couple would separate by chance
+alone. Each verdict is therefore decided again from the same contrasts' t-intervals at
+Bonferroni's level, ``1 - 0.05 / m`` over the page's ``m`` contrasts (``family_measure``):
+what stands there stands together with 95% confidence.
+
+Writes ``claims.md``: a summary row per claim and goal (its verdict, and at the family
+level), then each one's table.
 """
 from __future__ import annotations
 
 import argparse
 import sys
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 from adhoc_torchrl.experiment import report, switch_report
-from adhoc_torchrl.experiment.statistics import CONFIDENCE, REPS, Contrast, contrast_with_t
+from adhoc_torchrl.experiment.statistics import CONFIDENCE, REPS, Contrast, Estimate, contrast_with_t, t_interval
 
 FINAL, EARLY = 200, 50  # the table's last checkpoint, and the one (c) holds dqn's last against
 MARGIN = 0.10  # (a): "comparable" is within this share of plastic's mean steps
@@ -60,6 +68,47 @@ MET, NOT_MET = "met", "not met"
 
 class ClaimsError(ValueError):
     """Nothing to test; the message is one line."""
+
+
+Sets = list[list[float]]
+Measure = Callable[[Sets, list[float]], Contrast | Estimate]  # (sets, weights) -> an interval a rule reads
+
+
+@dataclass
+class Decision:
+    """One row's verdict: ``rule`` over the contrasts it reads, each the (sets, weights) of
+    ``statistics.contrast``. Decided with both 95% intervals, and again at the family level
+    (``family_measure``) from the same contrasts."""
+
+    rule: Callable[..., str]
+    contrasts: list[tuple[Sets, list[float]]]
+
+    def verdict(self, measure: Measure) -> str:
+        return self.rule(*(measure(sets, weights) for sets, weights in self.contrasts))
+
+
+class Answer(NamedTuple):
+    """A claim's (or goal's) verdict over its cells, its table (a header of two lines, then a
+    row per decision), the decisions, and how the summary reads the rows' verdicts."""
+
+    verdict: str
+    lines: list[str]
+    decisions: list[Decision]
+    combine: Callable[[list[str]], str]
+
+    @property
+    def counted(self) -> int:
+        """The contrasts its summary verdict reads: every row's, or (d) the first row's."""
+        rows = self.decisions[:1] if self.combine is first_k else self.decisions
+        return sum(len(d.contrasts) for d in rows)
+
+
+def family_measure(contrasts: int) -> Measure:
+    """Welch's t-interval at ``1 - (1 - CONFIDENCE) / contrasts``: Bonferroni's level, at which
+    every verdict of the page stands together with 95% confidence. The bootstrap is left out:
+    2000 resamples leave too few in tails that far out."""
+    level = 1 - (1 - CONFIDENCE) / max(contrasts, 1)
+    return lambda sets, weights: t_interval(sets, weights, level)
 
 
 def samples(rows: list[dict]) -> dict[tuple, list[float]]:
@@ -99,64 +148,89 @@ def _cells(data: dict[tuple, list[float]], agents: list[tuple[str, int]]) -> lis
     return sorted(c for c in found if all((a, *c, after) in data for a, after in agents))
 
 
-def claim_a(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
+def _above(e: Contrast | Estimate) -> str:
+    """Held where the interval lies above 0, not held where below."""
+    return HELD if e.low > 0 else FAILED if e.high < 0 else NOT_SHOWN
+
+
+def _within(margin: float) -> Callable[[Contrast | Estimate], str]:
+    """(a)'s rule: held where the interval lies within ``margin`` either side of 0, not held
+    where it lies wholly beyond it."""
+    def rule(d: Contrast | Estimate) -> str:
+        return HELD if -margin < d.low and d.high < margin else FAILED if d.low > margin or d.high < -margin else NOT_SHOWN
+    return rule
+
+
+def _both_above(*excess: Contrast | Estimate) -> str:
+    """(b)'s rule: held where the excess lies above 0 along both paths, not held where below along both."""
+    return HELD if all(e.low > 0 for e in excess) else FAILED if all(e.high < 0 for e in excess) else NOT_SHOWN
+
+
+def _reused(gain: Contrast | Estimate, excess: Contrast | Estimate) -> str:
+    """(d)'s rule: ``mcts``'s gain above 0 and above ``dqn``'s; not held where either lies below."""
+    return HELD if gain.low > 0 and excess.low > 0 else FAILED if gain.high < 0 or excess.high < 0 else NOT_SHOWN
+
+
+def first_k(verdicts: list[str]) -> str:
+    """(d) over its rows: the verdict at the first ``k`` the runs share."""
+    return f"{verdicts[0]} at the first shared k" if verdicts else f"{NOT_SHOWN} (no mcts and dqn switch runs)"
+
+
+def claim_a(data: dict[tuple, list[float]], seed: int, reps: int) -> Answer:
     lines = ["| team | world | mcts | plastic | mcts - plastic | margin | verdict | the margin it would hold within |",
              "| --- | ---: | ---: | ---: | ---: | ---: | --- | ---: |"]
-    verdicts = []
+    decisions, verdicts = [], []
     for team, world in _cells(data, [("mcts", FINAL), ("plastic", FINAL)]):
         mcts, plastic = data[("mcts", team, world, FINAL)], data[("plastic", team, world, FINAL)]
+        reference = sum(plastic) / len(plastic)
+        decisions.append(Decision(_within(MARGIN * reference), [([mcts, plastic], [1.0, -1.0])]))
         d = contrast_with_t([mcts, plastic], [1.0, -1.0], seed, reps)
-        reference, margin = sum(plastic) / len(plastic), MARGIN * sum(plastic) / len(plastic)
-        verdict = HELD if -margin < d.low and d.high < margin else FAILED if d.low > margin or d.high < -margin else NOT_SHOWN
-        verdicts.append(verdict)
+        verdicts.append(decisions[-1].rule(d))
         needed = max(abs(d.low), abs(d.high)) / reference  # the smallest share of plastic's steps both intervals lie within
         lines.append(f"| {team} | {world} | {sum(mcts) / len(mcts):.2f} (n = {len(mcts)}) | {reference:.2f} | "
-                     f"{d} | ±{margin:.2f} | {verdict} | {needed:.0%} |")
-    return overall(verdicts), lines
+                     f"{d} | ±{MARGIN * reference:.2f} | {verdicts[-1]} | {needed:.0%} |")
+    return Answer(overall(verdicts), lines, decisions, overall)
 
 
-def claim_b(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
+def claim_b(data: dict[tuple, list[float]], seed: int, reps: int) -> Answer:
     agents = ["plastic", "plastic_nn", "mcts_true_team", "mcts"]
     lines = ["| team | world | teammates cost, learned world (mcts - mcts_true_team) | world costs, true team "
              "(mcts_true_team - plastic) | excess | teammates cost, true rules (plastic_nn - plastic) | world costs, "
              "learned team (mcts - plastic_nn) | excess | verdict |",
              "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |"]
-    verdicts = []
+    decisions, verdicts = [], []
     for team, world in _cells(data, [(a, FINAL) for a in agents]):
         p, nn, tt, m = (data[(a, team, world, FINAL)] for a in agents)
-        paths = [
-            [contrast_with_t([m, tt], [1, -1], seed, reps), contrast_with_t([tt, p], [1, -1], seed, reps),
-             contrast_with_t([m, tt, p], [1, -2, 1], seed, reps)],
-            [contrast_with_t([nn, p], [1, -1], seed, reps), contrast_with_t([m, nn], [1, -1], seed, reps),
-             contrast_with_t([nn, p, m], [2, -1, -1], seed, reps)],
-        ]
-        excess = [path[2] for path in paths]
-        verdict = HELD if all(e.low > 0 for e in excess) else FAILED if all(e.high < 0 for e in excess) else NOT_SHOWN
-        verdicts.append(verdict)
-        lines.append(f"| {team} | {world} | " + " | ".join(str(e) for path in paths for e in path) + f" | {verdict} |")
-    return overall(verdicts), lines
+        # along each path: the teammate model's cost, the world model's, and the excess of the first
+        paths = [[([m, tt], [1, -1]), ([tt, p], [1, -1]), ([m, tt, p], [1, -2, 1])],
+                 [([nn, p], [1, -1]), ([m, nn], [1, -1]), ([nn, p, m], [2, -1, -1])]]
+        shown = [[contrast_with_t(sets, weights, seed, reps) for sets, weights in path] for path in paths]
+        decisions.append(Decision(_both_above, [path[2] for path in paths]))
+        verdicts.append(_both_above(*(path[2] for path in shown)))
+        lines.append(f"| {team} | {world} | " + " | ".join(str(e) for path in shown for e in path) + f" | {verdicts[-1]} |")
+    return Answer(overall(verdicts), lines, decisions, overall)
 
 
-def claim_c(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
+def claim_c(data: dict[tuple, list[float]], seed: int, reps: int) -> Answer:
     lines = [f"| team | world | dqn after {FINAL} | mcts after {EARLY} | difference | mcts after {FINAL} | difference | verdict |",
              "| --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |"]
-    verdicts = []
+    decisions, verdicts = [], []
     for team, world in _cells(data, [("dqn", FINAL), ("mcts", EARLY), ("mcts", FINAL)]):
         dqn, early, final = (data[key] for key in (("dqn", team, world, FINAL), ("mcts", team, world, EARLY),
                                                     ("mcts", team, world, FINAL)))
+        decisions.append(Decision(_above, [([dqn, early], [1, -1])]))
         late = contrast_with_t([dqn, early], [1, -1], seed, reps)
-        verdict = HELD if late.low > 0 else FAILED if late.high < 0 else NOT_SHOWN
-        verdicts.append(verdict)
+        verdicts.append(_above(late))
         lines.append(f"| {team} | {world} | {sum(dqn) / len(dqn):.2f} | {sum(early) / len(early):.2f} | {late} | "
-                     f"{sum(final) / len(final):.2f} | {contrast_with_t([dqn, final], [1, -1], seed, reps)} | {verdict} |")
-    return overall(verdicts), lines
+                     f"{sum(final) / len(final):.2f} | {contrast_with_t([dqn, final], [1, -1], seed, reps)} | {verdicts[-1]} |")
+    return Answer(overall(verdicts), lines, decisions, overall)
 
 
-def claim_d(runs: list[dict], seed: int, reps: int) -> tuple[str, list[str]]:
+def claim_d(runs: list[dict], seed: int, reps: int) -> Answer:
     rows = {(r["agent"], r["world"], r["switch"], r["k"]): r for r in switch_report.reuse_rows(runs, seed, reps)}
     lines = ["| world | switch | k | mcts gain (fresh - switched) | dqn gain | mcts gain - dqn gain | verdict |",
              "| ---: | --- | ---: | ---: | ---: | ---: | --- |"]
-    first = None
+    decisions, verdicts = [], []
     for agent, world, switch, k in sorted(rows, key=lambda key: (key[1], key[2], key[3])):
         other = rows.get(("dqn", world, switch, k))
         if agent != "mcts" or other is None:
@@ -164,53 +238,57 @@ def claim_d(runs: list[dict], seed: int, reps: int) -> tuple[str, list[str]]:
         mine = rows[(agent, world, switch, k)]
         gain = mine["gain"]
         if min(gain.n, other["gain"].n) < 2:  # a gain's n is its smaller set's
-            verdict, beyond = NOT_SHOWN + " (one seed)", "-"
+            decisions.append(Decision(lambda: NOT_SHOWN + " (one seed)", []))
+            verdicts.append(decisions[-1].rule())
+            beyond = "-"
         else:
-            excess = contrast_with_t([mine["fresh_runs"], mine["switched_runs"], other["fresh_runs"],
-                                      other["switched_runs"]], [1, -1, -1, 1], seed, reps)
-            verdict = HELD if gain.low > 0 and excess.low > 0 else FAILED if gain.high < 0 or excess.high < 0 else NOT_SHOWN
+            both = [mine["fresh_runs"], mine["switched_runs"], other["fresh_runs"], other["switched_runs"]]
+            decisions.append(Decision(_reused, [([mine["switched_runs"], mine["fresh_runs"]], [-1.0, 1.0]),
+                                                (both, [1, -1, -1, 1])]))
+            excess = contrast_with_t(both, [1, -1, -1, 1], seed, reps)
+            verdicts.append(_reused(gain, excess))
             beyond = str(excess)
-        first = first or verdict
-        lines.append(f"| {world} | {switch} | {k} | {gain} | {other['gain']} | {beyond} | {verdict} |")
-    return (f"{first} at the first shared k" if first else f"{NOT_SHOWN} (no mcts and dqn switch runs)"), lines
+        lines.append(f"| {world} | {switch} | {k} | {gain} | {other['gain']} | {beyond} | {verdicts[-1]} |")
+    return Answer(first_k(verdicts), lines, decisions, first_k)
 
 
 def _compare(data: dict[tuple, list[float]], ours: tuple[str, int], theirs: tuple[str, int], seed: int, reps: int,
-             verdict_of: Callable[[Contrast], str]) -> tuple[str, list[str]]:
+             verdict_of: Callable[[Contrast | Estimate], str]) -> Answer:
     """A goal's verdict in each cell from the interval of ``ours - theirs`` (each an
     (agent, checkpoint)), with the table of both means and the difference."""
     (a, a_after), (b, b_after) = ours, theirs
     lines = [f"| team | world | {a} after {a_after} | {b} after {b_after} | difference | verdict |",
              "| --- | ---: | ---: | ---: | ---: | --- |"]
-    verdicts = []
+    decisions, verdicts = [], []
     for team, world in _cells(data, [ours, theirs]):
         x, y = data[(a, team, world, a_after)], data[(b, team, world, b_after)]
+        decisions.append(Decision(verdict_of, [([x, y], [1.0, -1.0])]))
         d = contrast_with_t([x, y], [1.0, -1.0], seed, reps)
         verdicts.append(verdict_of(d))
         lines.append(f"| {team} | {world} | {sum(x) / len(x):.2f} (n = {len(x)}) | {sum(y) / len(y):.2f} | "
                      f"{d} | {verdicts[-1]} |")
-    return overall(verdicts), lines
+    return Answer(overall(verdicts), lines, decisions, overall)
 
 
-def _not_above(d: Contrast) -> str:
+def _not_above(d: Contrast | Estimate) -> str:
     """Met where ours takes no more steps than theirs, as far as the runs can tell."""
     return NOT_MET if d.low > 0 else MET
 
 
-def _below(d: Contrast) -> str:
+def _below(d: Contrast | Estimate) -> str:
     """Met where ours takes fewer steps than theirs beyond noise; not shown where the interval holds 0."""
     return MET if d.high < 0 else NOT_MET if d.low > 0 else NOT_SHOWN
 
 
-def goal_e(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
+def goal_e(data: dict[tuple, list[float]], seed: int, reps: int) -> Answer:
     return _compare(data, ("mcts_plus", FINAL), ("plastic", FINAL), seed, reps, _not_above)
 
 
-def goal_f(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
+def goal_f(data: dict[tuple, list[float]], seed: int, reps: int) -> Answer:
     return _compare(data, ("mcts_plus", EARLY), ("mcts", FINAL), seed, reps, _not_above)
 
 
-def goal_g(data: dict[tuple, list[float]], seed: int, reps: int) -> tuple[str, list[str]]:
+def goal_g(data: dict[tuple, list[float]], seed: int, reps: int) -> Answer:
     return _compare(data, ("mcts_plus", FINAL), ("mcts", FINAL), seed, reps, _below)
 
 
@@ -237,19 +315,30 @@ SWITCH_TEST = ("(d) the modelled task is reused when the team changes, which DQN
 
 def write(table: Path, switch_dirs: list[Path], seed: int = 0, reps: int = REPS) -> str:
     data = samples(report.collect(table))
-    answers = [(claim, test, *check(data, seed, reps)) for claim, (test, check) in TESTS.items()]
+    answers = [(claim, test, check(data, seed, reps)) for claim, (test, check) in TESTS.items()]
     paths = sorted(p for d in switch_dirs for p in d.rglob("results.json"))
-    answers.append((*SWITCH_TEST, *claim_d([switch_report.load_run(p) for p in paths], seed, reps)))
-    answers += [(goal, test, *check(data, seed, reps)) for goal, (test, check) in GOALS.items()]
-    level = f"{CONFIDENCE:.0%}"
-    out = ["| claim or goal | test | verdict |", "| --- | --- | --- |"]
-    out += [f"| {claim} | {test} | {verdict} |" for claim, test, verdict, _ in answers]
-    for claim, test, verdict, lines in answers:
-        rows = lines if len(lines) > 2 else ["No cell has every run this test needs."]
-        out += ["", f"## {claim}", "", f"Test: {test}. Each contrast: its {level} bootstrap CI ({reps} resamples), then "
-                f"its {level} t-interval (t); decided only where both separate. Verdict: {verdict}.", "",
-                *rows]
-    return "\n".join(out) + "\n"
+    answers.append((*SWITCH_TEST, claim_d([switch_report.load_run(p) for p in paths], seed, reps)))
+    answers += [(goal, test, check(data, seed, reps)) for goal, (test, check) in GOALS.items()]
+    contrasts = sum(answer.counted for _, _, answer in answers)
+    family = family_measure(contrasts)
+    level, family_level = f"{CONFIDENCE:.0%}", f"{1 - (1 - CONFIDENCE) / max(contrasts, 1):.3%}"
+    out = [f"Each verdict reads its contrasts' {level} bootstrap CI and {level} t-interval, and is decided only "
+           f"where both separate. The page's verdicts read {contrasts} contrasts, so some would separate by chance "
+           f"alone; the last column decides each again from its t-intervals at {family_level} (Bonferroni over the "
+           f"{contrasts}): the verdicts that stand there stand all together with {level} confidence. Wider intervals "
+           f"only make (e) and (f) easier to meet (met: no interval above 0), so theirs says no more.", "",
+           "| claim or goal | test | verdict | at the family level |", "| --- | --- | --- | --- |"]
+    sections = []
+    for claim, test, answer in answers:
+        verdicts = [d.verdict(family) for d in answer.decisions]
+        out.append(f"| {claim} | {test} | {answer.verdict} | {answer.combine(verdicts)} |")
+        header, rule, *rows = answer.lines
+        rows = [f"{header} at the family level |", f"{rule} --- |", *(f"{row} {v} |" for row, v in zip(rows, verdicts))]
+        sections += ["", f"## {claim}", "", f"Test: {test}. Each contrast: its {level} bootstrap CI ({reps} resamples), "
+                     f"then its {level} t-interval (t); decided only where both separate. Verdict: {answer.verdict}; "
+                     f"at the family level: {answer.combine(verdicts)}.", "",
+                     *(rows if answer.decisions else ["No cell has every run this test needs."])]
+    return "\n".join(out + sections) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -192,7 +192,7 @@ def contrast(sets: list[list[float]], weights: list[float], seed: int, reps: int
     return Estimate(float(points[0]), float(intervals[0, 0]), float(intervals[1, 0]), min(len(s) for s in sets))
 
 
-def t_interval(sets: list[list[float]], weights: list[float]) -> Estimate:
+def t_interval(sets: list[list[float]], weights: list[float], confidence: float = CONFIDENCE) -> Estimate:
     """``sum(w * mean(set))`` over independent sets of runs with Welch's t-interval: the
     standard error from each set's own variance, Satterthwaite's degrees of freedom (one set:
     Student's interval of its mean). ``n`` is the smallest set's size, which must be 2 or more."""
@@ -206,7 +206,7 @@ def t_interval(sets: list[list[float]], weights: list[float]) -> Estimate:
     if variance == 0.0:
         return Estimate(point, point, point, n)
     dof = variance ** 2 / sum(p * p / (a.size - 1) for p, a in zip(parts, arrays))
-    half = float(stats.t.ppf(0.5 + CONFIDENCE / 2, dof)) * variance ** 0.5
+    half = float(stats.t.ppf(0.5 + confidence / 2, dof)) * variance ** 0.5
     return Estimate(point, point - half, point + half, n)
 
 
