@@ -48,3 +48,16 @@ def test_a_lookup_runs_the_searches_of_its_offsets_once(monkeypatch):
     assert int((table.first == UNSEARCHED).sum()) == unsearched - 2 * NUM_MOVES  # and nothing else
     table.searched(keys)
     assert sorted(runs) == [9, 20]
+
+
+def test_a_table_first_asked_for_inside_inference_mode_fills_on_outside_it():
+    """One table serves the whole process, and the first to ask for it may be a search or an
+    evaluation (inside inference mode); the training that follows fills it on."""
+    thesis_path._table_on.cache_clear()
+    keys = torch.arange(7 * 7 * NUM_MOVES)
+    with torch.inference_mode():
+        table = thesis_path.thesis_path_table(7).searched(keys[:9])
+    table.searched(keys)
+    fresh = ThesisPathTable(7, torch.device("cpu")).searched(keys)
+    assert torch.equal(table.first, fresh.first) and torch.equal(table.touched, fresh.touched)
+    assert thesis_path.thesis_path_table(7) is table

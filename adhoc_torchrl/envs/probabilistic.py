@@ -36,14 +36,13 @@ cell since a predator's own cell is taken.
 """
 from __future__ import annotations
 
-from functools import lru_cache
-
 import torch
 
 from adhoc_torchrl.envs.rules import PREY
 from adhoc_torchrl.envs.teams import first_min, prey_cells, scan, step_into_prey, taken
 from adhoc_torchrl.envs.thesis_path import NEIGHBOUR_ORDER
 from adhoc_torchrl.envs.torus import DOWN, LEFT, NUM_MOVES, RIGHT, STAY, UP, torus_tables
+from adhoc_torchrl.tables import cached_table
 
 
 def _direction(offset: torch.Tensor, size: int) -> torch.Tensor:
@@ -64,7 +63,7 @@ def _signed(offset_ids: torch.Tensor, size: int) -> torch.Tensor:
         *offset_ids.shape, 2)
 
 
-@lru_cache(maxsize=None)
+@cached_table
 def _ring_tables(size: int, device: torch.device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """For every offset of the prey from a predator (flat offset id j), the rule on an
     empty world: ``weights[j, d - 1, a]``, the summed ``exp(-distance)`` of the ring-d
@@ -95,7 +94,7 @@ def _ring_tables(size: int, device: torch.device) -> tuple[torch.Tensor, torch.T
     return view(weights), view(counts), shift.squeeze(-1).to(device)
 
 
-@lru_cache(maxsize=None)
+@cached_table
 def _teammates(device: torch.device) -> torch.Tensor:
     """[4, 3]: each predator's teammates."""
     return torch.tensor([[q for q in range(4) if q != p] for p in range(4)], device=device)

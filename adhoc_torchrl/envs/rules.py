@@ -7,13 +7,13 @@ state features in their order.
 """
 from __future__ import annotations
 
-from functools import lru_cache
 from itertools import permutations
 
 import torch
 
 from adhoc_torchrl.envs.options import MAX_SIZE, MIN_SIZE
 from adhoc_torchrl.envs.torus import NUM_MOVES, TorusTables, torus_tables
+from adhoc_torchrl.tables import cached_table
 
 PREY = 0
 NUM_PREDATORS = 4
@@ -94,7 +94,7 @@ def apply_moves_ids(ids: torch.Tensor, moves: torch.Tensor, order: torch.Tensor,
     return torch.empty_like(cells).scatter_(0, order, cells)  # back to entity order
 
 
-@lru_cache(maxsize=None)
+@cached_table
 def _orders(device: torch.device) -> torch.Tensor:
     """All 120 turn orders of the five entities: [120, 5]."""
     return torch.tensor(list(permutations(range(NUM_ENTITIES))), device=device)

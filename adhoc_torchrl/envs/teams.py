@@ -14,7 +14,6 @@ scan of the prey's cells, the first-minimum trick, the fallbacks and the tables.
 """
 from __future__ import annotations
 
-from functools import lru_cache
 from typing import Callable, Sequence
 
 import torch
@@ -24,6 +23,7 @@ from adhoc_torchrl.envs.paths import first_step_ids
 from adhoc_torchrl.envs.thesis_path import NEIGHBOUR_ORDER, thesis_path_table
 from adhoc_torchrl.envs.rules import NUM_PREDATORS, PREY
 from adhoc_torchrl.envs.options import HELD_DESTINATION, PATHS
+from adhoc_torchrl.tables import cached_table
 
 # The move that undoes each move, and each axis's step the positive / negative way (x, y).
 OPPOSITE = torch.tensor([DOWN, UP, RIGHT, LEFT, STAY])  # index 4 (not next to the prey): stay
@@ -33,13 +33,13 @@ AXIS_NEGATIVE = torch.tensor([LEFT, DOWN])
 TeamPolicy = Callable[[torch.Tensor, int, "torch.Generator | None"], torch.Tensor]
 
 
-@lru_cache(maxsize=None)
+@cached_table
 def _opposite_on(device: torch.device) -> torch.Tensor:
     """``OPPOSITE`` on ``device``, copied there once (the teams run inside every search)."""
     return OPPOSITE.to(device)
 
 
-@lru_cache(maxsize=None)
+@cached_table
 def scan(cell_order: tuple[int, ...], device: torch.device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """The scan order as tensors [4] each: the move from the prey to each scanned
     cell, the move from each scanned cell back to the prey, each move's place in the scan."""
@@ -86,7 +86,7 @@ def first_min(values: torch.Tensor, tables: TorusTables) -> tuple[torch.Tensor, 
     return key >> 2, (key & 3).long()
 
 
-@lru_cache(maxsize=None)
+@cached_table
 def _greedy_choices(size: int, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
     """The greedy rule's first and second move from cell ``a`` toward cell ``b``, at
     ``a * N*N + b``: the axis with the larger gap first (ties: y), an axis only when

@@ -41,6 +41,7 @@ from functools import lru_cache
 import torch
 
 from adhoc_torchrl.envs.torus import DELTAS, DOWN, LEFT, NUM_MOVES, RIGHT, UP
+from adhoc_torchrl.tables import cached_table
 
 # The order in which the thesis code lists a cell's neighbours (+x, -x, +y, -y).
 NEIGHBOUR_ORDER = (RIGHT, LEFT, UP, DOWN)
@@ -202,7 +203,7 @@ class ThesisPathTable:
         return self
 
 
-@lru_cache(maxsize=None)
+@cached_table
 def _table_on(size: int, device: torch.device) -> ThesisPathTable:
     return ThesisPathTable(size, device)
 

@@ -6,10 +6,11 @@ and shared by every part of the library (env, teams, features, planner).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import cached_property
 
 import torch
 
+from adhoc_torchrl.tables import cached_table
 UP, DOWN, LEFT, RIGHT, STAY = 0, 1, 2, 3, 4
 ACTION_NAMES = ("up", "down", "left", "right", "stay")
 NUM_MOVES = 4  # a predator's actions: up, down, left, right
@@ -18,7 +19,7 @@ NUM_MOVES = 4  # a predator's actions: up, down, left, right
 DELTAS = torch.tensor([[0, 1], [0, -1], [-1, 0], [1, 0], [0, 0]], dtype=torch.long)
 
 
-@lru_cache(maxsize=None)
+@cached_table
 def _deltas_on(device: torch.device) -> torch.Tensor:
     return DELTAS.to(device)
 
@@ -131,7 +132,7 @@ class TorusTables:
         return self.offset_ids.index_select(0, flat.reshape(-1)).view(flat.shape)
 
 
-@lru_cache(maxsize=None)
+@cached_table
 def _tables_on(size: int, device: torch.device) -> TorusTables:
     """Build the tables of one torus. Each replaces arithmetic the rules would
     otherwise repeat on every call: ``moves`` the add-and-wrap of a move (one

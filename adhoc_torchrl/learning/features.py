@@ -6,13 +6,12 @@ ready for a network, except the integer targets.
 """
 from __future__ import annotations
 
-from functools import lru_cache
-
 import torch
 import torch.nn.functional as F
 
 from adhoc_torchrl.envs.torus import NUM_MOVES, deltas, signed_offset
 from adhoc_torchrl.envs.rules import NUM_ENTITIES, NUM_PREDATORS, PREY
+from adhoc_torchrl.tables import cached_table
 
 TEAMMATE_FEATURES = 8
 # the thesis's 8, then each predator's distance to each cell around the prey (4 x 4), how
@@ -29,7 +28,7 @@ EGOCENTRIC_FEATURES = NUM_MOVES + 2 * NUM_PREDATORS + (NUM_PREDATORS - 1) * NUM_
 DISPLACEMENTS = NUM_MOVES + 1  # up, down, left, right, stay: the rows of torus.DELTAS
 
 
-@lru_cache(maxsize=None)
+@cached_table
 def _others_on(device: torch.device) -> torch.Tensor:
     """[4, 3] long: for each predator, the other three in index order."""
     others = [[q for q in range(NUM_PREDATORS) if q != p] for p in range(NUM_PREDATORS)]
