@@ -1,0 +1,6 @@
+- agent='plastic_nn'
+- world='10'
+- team='aware'
+- seed=4
+- planner.precision=fp32
+- threads=1

@@ -1,0 +1,6 @@
+- agent='plastic_nn'
+- world='10'
+- team='greedy'
+- seed=4
+- planner.precision=fp32
+- threads=1
