@@ -1,0 +1,6 @@
+- agent='plastic_nn'
+- world='20'
+- team='aware'
+- seed=2
+- planner.precision=fp32
+- threads=1
