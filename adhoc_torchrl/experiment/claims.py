@@ -40,7 +40,7 @@ Beside the claims, the goals set for ``mcts_plus``, the better learned agent
 - (g) after ``FINAL`` episodes ``mcts_plus`` is ahead of ``mcts``: the interval of
   ``mcts_plus - mcts`` lies below 0 (met), above it (not met), or holds it (not shown).
 
-The page decides some 40 contrasts, and at 95% each, a couple would separate by chance
+The complete table's page decides 44 contrasts, and at 95% each, a couple would separate by chance
 alone. Each verdict is therefore decided again from the same contrasts' t-intervals at
 Bonferroni's level, ``1 - 0.05 / m`` over the page's ``m`` contrasts (``family_measure``):
 what stands there stands together with 95% confidence.
@@ -103,11 +103,16 @@ class Answer(NamedTuple):
         return sum(len(d.contrasts) for d in rows)
 
 
+def family_level(contrasts: int) -> float:
+    """Bonferroni's level over ``contrasts``, ``1 - (1 - CONFIDENCE) / contrasts``: at it every
+    verdict of the page stands together with ``CONFIDENCE``."""
+    return 1 - (1 - CONFIDENCE) / max(contrasts, 1)
+
+
 def family_measure(contrasts: int) -> Measure:
-    """Welch's t-interval at ``1 - (1 - CONFIDENCE) / contrasts``: Bonferroni's level, at which
-    every verdict of the page stands together with 95% confidence. The bootstrap is left out:
-    2000 resamples leave too few in tails that far out."""
-    level = 1 - (1 - CONFIDENCE) / max(contrasts, 1)
+    """Welch's t-interval at ``family_level``. The bootstrap is left out: 2000 resamples
+    leave too few in tails that far out."""
+    level = family_level(contrasts)
     return lambda sets, weights: t_interval(sets, weights, level)
 
 
@@ -321,10 +326,10 @@ def write(table: Path, switch_dirs: list[Path], seed: int = 0, reps: int = REPS)
     answers += [(goal, test, check(data, seed, reps)) for goal, (test, check) in GOALS.items()]
     contrasts = sum(answer.counted for _, _, answer in answers)
     family = family_measure(contrasts)
-    level, family_level = f"{CONFIDENCE:.0%}", f"{1 - (1 - CONFIDENCE) / max(contrasts, 1):.3%}"
+    level, widened = f"{CONFIDENCE:.0%}", f"{family_level(contrasts):.3%}"
     out = [f"Each verdict reads its contrasts' {level} bootstrap CI and {level} t-interval, and is decided only "
            f"where both separate. The page's verdicts read {contrasts} contrasts, so some would separate by chance "
-           f"alone; the last column decides each again from its t-intervals at {family_level} (Bonferroni over the "
+           f"alone; the last column decides each again from its t-intervals at {widened} (Bonferroni over the "
            f"{contrasts}): the verdicts that stand there stand all together with {level} confidence. Wider intervals "
            f"only make (e) and (f) easier to meet (met: no interval above 0), so theirs says no more.", "",
            "| claim or goal | test | verdict | at the family level |", "| --- | --- | --- | --- |"]
